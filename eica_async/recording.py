@@ -19,10 +19,11 @@ import math
 import platform
 import struct
 import zlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Container, Iterator, Sequence
 from importlib.metadata import version
+from operator import attrgetter
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, NamedTuple
 
 import numpy as np
 from mcap.writer import CompressionType, Writer
@@ -30,6 +31,7 @@ from mcap.writer import CompressionType, Writer
 from .clock import Clock
 from .codec import Codec
 from .errors import CodecError, EicaError
+from .mcap_scan import MAGIC, Scan, scan
 from .messages import Message
 from .topics import intersects
 from .transport import Subscription, Transport
@@ -44,8 +46,11 @@ class RecordingError(EicaError):
     """A recording that cannot be read (truncated, corrupted, not MCAP); names the file."""
 
 
-@dataclasses.dataclass(frozen=True, slots=True)
-class Entry:
+class Entry(NamedTuple):
+    """One recorded message: its key, node time (ns), publish order and the codec's bytes.
+    (A named tuple: a recording holds tens of thousands, and a frozen dataclass is
+    several times slower to make.)"""
+
     key: str
     t_ns: int
     seq: int
@@ -62,8 +67,10 @@ class Tap:
     """
 
     def __init__(self, transport: Transport, clock: Clock, codec: Codec,
-                 keyexpr: str = "eica/**", batch: int = 256) -> None:
+                 keyexpr: str = "eica/**", batch: int = 256,
+                 skip: Container[str] = ()) -> None:
         self.clock, self.codec, self.batch = clock, codec, max(1, batch)
+        self.skip = skip
         # Live clocks may count from any origin (the epoch): times are kept from the
         # tap's start, so a live recording replays from 0 like a virtual one.
         self.origin = 0.0 if clock.zero_based else clock.now()
@@ -73,6 +80,8 @@ class Tap:
         self._sub: Subscription | None = transport.subscribe(keyexpr, self._on_message)
 
     def _on_message(self, key: str, msg: Message) -> None:
+        if key in self.skip:
+            return
         pending = self._pending
         pending.append((key, round((self.clock.now() - self.origin) * 1e9), msg))
         if len(pending) >= self.batch:
@@ -102,12 +111,14 @@ class Tap:
 
 
 class Collector(Tap):
-    """A tap that keeps the entries in memory (replay, tests)."""
+    """A tap that keeps the entries in memory (replay, tests); ``skip``: keys it leaves out
+    (a replay's own inputs, which it need not encode again)."""
 
     def __init__(self, transport: Transport, clock: Clock, codec: Codec,
-                 keyexpr: str = "eica/**", batch: int = 256) -> None:
+                 keyexpr: str = "eica/**", batch: int = 256,
+                 skip: Container[str] = ()) -> None:
         self.entries: list[Entry] = []
-        super().__init__(transport, clock, codec, keyexpr, batch)
+        super().__init__(transport, clock, codec, keyexpr, batch, skip)
 
     def keep(self, entry: Entry, msg: Message) -> None:
         self.entries.append(entry)
@@ -199,56 +210,48 @@ def _version() -> str:
 def read_entries(path: str | Path) -> tuple[list[Entry], dict[str, str]]:
     """Every message of a recording in publish order, and its metadata.
 
-    Reads the file whole and in sequence, checking every CRC MCAP has (chunks, the
-    data section and the summary section), so a truncated or corrupted file is
-    refused outright rather than replayed half-way.
+    Reads the file whole, checking every CRC MCAP has (chunks, the data section and
+    the summary section), so a truncated or corrupted file is refused outright
+    rather than replayed half-way.
     """
-    from mcap.records import Channel, Header, Message, Metadata
-    from mcap.stream_reader import StreamReader
-
     name = str(path)
-    entries: list[Entry] = []
-    meta: dict[str, str] = {}
-    topics: dict[int, str] = {}
-    others: set[int] = set()
-    profile = None
     try:
         with open(path, "rb") as fh:
-            for rec in StreamReader(fh, validate_crcs=True).records:
-                if isinstance(rec, Message):
-                    key = topics.get(rec.channel_id)
-                    if key is not None:
-                        entries.append(Entry(key, rec.log_time, rec.sequence, bytes(rec.data)))
-                    elif rec.channel_id not in others:
-                        raise RecordingError(f"{name}: message on unknown channel "
-                                             f"{rec.channel_id}")
-                elif isinstance(rec, Channel):
-                    # The JSON copies are for viewers; the recording is the msgpack channels.
-                    if rec.message_encoding == ENCODING:
-                        topics[rec.id] = rec.topic
-                    else:
-                        others.add(rec.id)
-                elif isinstance(rec, Metadata) and rec.name in (METADATA, METADATA + ".end"):
-                    meta.update(rec.metadata)
-                elif isinstance(rec, Header):
-                    profile = rec.profile
+            found = scan(fh.read())
             _check_summary(fh, name)
     except FileNotFoundError:
         raise RecordingError(f"{name}: no such file") from None
     except RecordingError:
         raise
-    except Exception as exc:  # mcap raises many kinds (CRC, EndOfFile, struct.error...)
+    except Exception as exc:  # ScanError, and mcap's and zstd's many kinds (CRC, struct...)
         raise RecordingError(f"{name}: not a readable MCAP recording: "
                              f"{type(exc).__name__}: {exc}") from exc
-    if profile != PROFILE:
-        raise RecordingError(f"{name}: MCAP profile {profile!r}, expected {PROFILE!r}")
+    if found.profile != PROFILE:
+        raise RecordingError(f"{name}: MCAP profile {found.profile!r}, expected {PROFILE!r}")
+    meta: dict[str, str] = {}
+    for m in found.metadata:
+        if m.name in (METADATA, METADATA + ".end"):
+            meta.update(m.metadata)
     if "duration_s" not in meta:
         raise RecordingError(f"{name}: the recording was not closed (no end metadata)")
-    entries.sort(key=lambda e: (e.t_ns, e.seq))
-    return entries, meta
+    return _entries(found, name), meta
 
 
-_MAGIC = b"\x89MCAP0\r\n"
+def _entries(found: Scan, name: str) -> list[Entry]:
+    # The JSON copies are for viewers; the recording is the msgpack channels.
+    topics = {c.id: c.topic for c in found.channels if c.message_encoding == ENCODING}
+    others = {c.id for c in found.channels} - topics.keys()
+    entries: list[Entry] = []
+    for channel, t_ns, seq, data in found.messages:
+        key = topics.get(channel)
+        if key is not None:
+            entries.append(Entry(key, t_ns, seq, data))
+        elif channel not in others:
+            raise RecordingError(f"{name}: message on unknown channel {channel}")
+    entries.sort(key=attrgetter("t_ns", "seq"))
+    return entries
+
+
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary_start, summary_offset_start, crc
 
 
@@ -256,11 +259,11 @@ def _check_summary(fh: IO[bytes], name: str) -> None:
     """The summary section's CRC (in the footer), which the stream reader leaves unchecked:
     a damaged index would mislead seeking readers (Foxglove) even with intact data."""
     size = fh.seek(0, 2)
-    tail = _FOOTER.size + len(_MAGIC)
+    tail = _FOOTER.size + len(MAGIC)
     fh.seek(size - tail)
     raw = fh.read(tail)
     opcode, _, summary_start, _, crc = _FOOTER.unpack(raw[:_FOOTER.size])
-    if opcode != 0x02 or raw[_FOOTER.size:] != _MAGIC:
+    if opcode != 0x02 or raw[_FOOTER.size:] != MAGIC:
         raise RecordingError(f"{name}: no MCAP footer at the end of the file")
     if crc == 0 or summary_start == 0:
         return

@@ -68,7 +68,9 @@ class InputKeys:
         self.patterns = tuple(patterns)
         self._seen: dict[str, bool] = {}
 
-    def __contains__(self, key: str) -> bool:
+    def __contains__(self, key: object) -> bool:
+        if not isinstance(key, str):
+            return False
         hit = self._seen.get(key)
         if hit is None:
             hit = self._seen[key] = any(intersects(p, key) for p in self.patterns)

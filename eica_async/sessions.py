@@ -124,25 +124,24 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
                      group=None if virtual else group)
     duration = float(meta["duration_s"])
     if virtual or group is None:
-        collector = Collector(node.transport, node.clock, codec)
+        collector = Collector(node.transport, node.clock, codec, skip=keys)
         await node.run(duration)
     else:
-        collector = await _run_followed(node, codec, speed, duration, clock_period_s)
+        collector = await _run_followed(node, codec, speed, duration, clock_period_s, keys)
     collector.close()
-    outputs = [e for e in collector.entries if e.key not in keys]
     recorded = [e for e in entries if e.key not in keys]
-    return Replayed(recorded, outputs, len(inputs), duration, meta)
+    return Replayed(recorded, collector.entries, len(inputs), duration, meta)
 
 
 async def _run_followed(node: Any, codec: Codec, speed: float, duration: float,
-                        period_s: float) -> Collector:
+                        period_s: float, inputs: InputKeys) -> Collector:
     # Subscriptions need an open session, so the transport starts before the node.
     await node.transport.start()
     # The replay time line starts now, not when the clock was made: opening a zenoh
     # session can take a good part of a second, which would otherwise be skipped.
     if isinstance(node.clock, FollowedClock):
         node.clock.follow(0.0)
-    collector = Collector(node.transport, node.clock, codec)
+    collector = Collector(node.transport, node.clock, codec, skip=inputs)
     async def ticks() -> None:
         # The node closes its transport when its run ends, maybe between two ticks.
         with contextlib.suppress(TransportError, ClosedError):
