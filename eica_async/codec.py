@@ -162,15 +162,24 @@ class Codec:
         if code != NDARRAY_EXT:
             raise CodecError(f"unknown ext type {code}")
         try:
-            dtype, shape, buf = msgpack.unpackb(data, max_array_len=64, max_str_len=32)
-            arr = np.frombuffer(buf, dtype=np.dtype(dtype))
-            if dtype[1:2] == "O" or arr.dtype.hasobject:
-                raise CodecError("object arrays are not allowed")
-            return arr.reshape(tuple(shape)).copy()
+            dtype, shape, buf = _unpack_ext_header(data)
+            return np.frombuffer(buf, _dtype(dtype)).reshape(shape).copy()
         except CodecError:
             raise
         except Exception as exc:
             raise CodecError(f"bad ndarray ext: {exc}") from exc
+
+
+_unpack_ext_header = functools.partial(msgpack.unpackb, max_array_len=64, max_str_len=32)
+
+
+@functools.lru_cache(maxsize=64)  # names come from payloads: the memo stays small
+def _dtype(name: str) -> np.dtype[Any]:
+    """The array's dtype, checked once per name (arrays of markers come at 460 Hz)."""
+    dt = np.dtype(name)
+    if name[1:2] == "O" or dt.hasobject:
+        raise CodecError("object arrays are not allowed")
+    return dt
 
 
 def _to_plain(msg: Message) -> dict[str, Any]:

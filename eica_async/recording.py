@@ -13,7 +13,9 @@ stored as MCAP metadata.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import gc
 import json
 import math
 import platform
@@ -216,7 +218,7 @@ def read_entries(path: str | Path) -> tuple[list[Entry], dict[str, str]]:
     """
     name = str(path)
     try:
-        with open(path, "rb") as fh:
+        with open(path, "rb") as fh, _collector_paused():
             found = scan(fh.read())
             _check_summary(fh, name)
     except FileNotFoundError:
@@ -234,7 +236,22 @@ def read_entries(path: str | Path) -> tuple[list[Entry], dict[str, str]]:
             meta.update(m.metadata)
     if "duration_s" not in meta:
         raise RecordingError(f"{name}: the recording was not closed (no end metadata)")
-    return _entries(found, name), meta
+    with _collector_paused():
+        return _entries(found, name), meta
+
+
+@contextlib.contextmanager
+def _collector_paused() -> Iterator[None]:
+    """Python's cycle collector off while a recording's tens of thousands of tuples are made:
+    they hold no cycles, yet each 700 of them start a collection, and the older generations'
+    passes over a heap this size took most of the read's time (35 of 60 ms for 20 s of gaze)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 def _entries(found: Scan, name: str) -> list[Entry]:
