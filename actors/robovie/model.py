@@ -11,13 +11,14 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from eica_async.errors import ConfigError
+from eica_async.errors import ConfigError, require
+from eica_async.schema import build
 
 from .faults import FaultConfig
 
@@ -112,21 +113,21 @@ class RobovieModel:
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], file: str = "<memory>") -> RobovieModel:
-        r = _Reader(file)
-        joints_tab = r.table(data, "joints")
-        extra = sorted(set(joints_tab) - set(JOINT_NAMES))
+        top = build(_File, data, file, "")
+        extra = sorted(set(top.joints) - set(JOINT_NAMES))
         if extra:
             raise ConfigError(file, f"joints.{extra[0]}", f"one of {JOINT_NAMES}", extra[0])
-        joints = tuple(
-            _joint(r, name, r.table(joints_tab, name, "joints.")) for name in JOINT_NAMES)
+        joints = tuple(build(_Joint, top.joints.get(name), file, f"joints.{name}").spec(name)
+                       for name in JOINT_NAMES)
         ids = [j.servo_id for j in joints]
         if len(set(ids)) != len(ids):
             raise ConfigError(file, "joints.*.id", "unique servo ids", ids)
+        h, b = top.head, top.bus
         return cls(
             joints=joints,
-            head=_head(r, r.table(data, "head")),
-            bus=_bus(r, r.table(data, "bus")),
-            faults=FaultConfig.from_mapping(r.table(r.table(data, "bus"), "faults", "bus."), file),
+            head=HeadGeometry(neck_base=h.neck_base_m, eye_offset=h.eye_offset_m),
+            bus=BusSpec(b.baud, b.cycle_s, b.return_delay_s, b.timeout_margin_s),
+            faults=FaultConfig.from_mapping(b.faults, file),
             source=file,
         )
 
@@ -162,91 +163,93 @@ class RobovieModel:
         return self.joints[self.index(name)]
 
 
-class _Reader:
-    """Typed access to a TOML mapping that raises ConfigError with the key path."""
+# --- the file as written (degrees), checked by schema.build: types, missing and unknown keys,
+# and in __post_init__ the ranges, which build reports under the key's path.
 
-    def __init__(self, file: str) -> None:
-        self.file = file
-
-    def table(self, d: Mapping[str, Any], key: str, prefix: str = "") -> Mapping[str, Any]:
-        v = d.get(key)
-        if not isinstance(v, Mapping):
-            raise ConfigError(self.file, prefix + key, "a table", v)
-        return v
-
-    def number(
-        self, d: Mapping[str, Any], key: str, path: str, lo: float = -math.inf,
-        hi: float = math.inf,
-    ) -> float:
-        v = d.get(key)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise ConfigError(self.file, path, "a finite number", v)
-        if not lo <= v <= hi:
-            raise ConfigError(self.file, path, f"a number in [{lo}, {hi}]", v)
-        return float(v)
-
-    def integer(self, d: Mapping[str, Any], key: str, path: str, lo: int, hi: int) -> int:
-        v = d.get(key)
-        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise ConfigError(self.file, path, f"an integer in [{lo}, {hi}]", v)
-        return v
-
-    def vec3(self, d: Mapping[str, Any], key: str, path: str) -> tuple[float, float, float]:
-        v = d.get(key)
-        if not isinstance(v, list) or len(v) != 3 or any(
-                isinstance(x, bool) or not isinstance(x, int | float) for x in v):
-            raise ConfigError(self.file, path, "a list of 3 numbers (metres)", v)
-        return (float(v[0]), float(v[1]), float(v[2]))
+def _within(owner: object, key: str, lo: float, hi: float, what: str = "a number") -> None:
+    v = getattr(owner, key)
+    require(lo <= v <= hi, type(owner).__name__, key, f"{what} in [{lo}, {hi}]", v)
 
 
-def _joint(r: _Reader, name: str, t: Mapping[str, Any]) -> JointSpec:
-    p = f"joints.{name}."
-    lo = r.number(t, "min_deg", p + "min_deg", -360.0, 360.0)
-    hi = r.number(t, "max_deg", p + "max_deg", -360.0, 360.0)
-    if lo >= hi:
-        raise ConfigError(r.file, p + "max_deg", f"greater than min_deg ({lo})", hi)
-    vel = r.number(t, "velocity_limit_dps", p + "velocity_limit_dps", 1e-3, 3600.0)
-    speed = r.number(t, "servo_speed_dps", p + "servo_speed_dps", 1e-3, 3600.0)
-    if speed < vel:
-        raise ConfigError(r.file, p + "servo_speed_dps", f">= velocity_limit_dps ({vel})", speed)
-    spec = JointSpec(
-        name=name,
-        servo_id=r.integer(t, "id", p + "id", 0, 252),
-        model_number=r.integer(t, "model_number", p + "model_number", 0, 65535),
-        min_pos=math.radians(lo),
-        max_pos=math.radians(hi),
-        max_vel=math.radians(vel),
-        max_acc=math.radians(r.number(t, "accel_limit_dps2", p + "accel_limit_dps2", 1e-3, 1e6)),
-        servo_speed=math.radians(speed),
-        lag_tau_s=r.number(t, "lag_tau_s", p + "lag_tau_s", 1e-4, 10.0),
-        zero_raw=r.integer(t, "zero_raw", p + "zero_raw", 0, COUNTS_PER_REV - 1),
-        direction=r.integer(t, "direction", p + "direction", -1, 1),
-    )
-    if spec.direction == 0:
-        raise ConfigError(r.file, p + "direction", "+1 or -1", 0)
-    raw_lo, raw_hi = spec.raw_limits
-    if raw_lo < 0 or raw_hi > COUNTS_PER_REV - 1:
-        raise ConfigError(
-            r.file, p + "zero_raw", "a zero so the whole range maps into 0..4095 counts",
-            (raw_lo, raw_hi),
+@dataclass(frozen=True, slots=True)
+class _Joint:
+    """One ``[joints.<name>]`` table."""
+
+    id: int
+    model_number: int
+    min_deg: float
+    max_deg: float
+    velocity_limit_dps: float
+    accel_limit_dps2: float
+    servo_speed_dps: float
+    lag_tau_s: float
+    zero_raw: int
+    direction: int
+
+    def __post_init__(self) -> None:
+        _within(self, "min_deg", -360.0, 360.0)
+        _within(self, "max_deg", -360.0, 360.0)
+        require(self.min_deg < self.max_deg, "joint", "max_deg",
+                f"greater than min_deg ({self.min_deg})", self.max_deg)
+        _within(self, "velocity_limit_dps", 1e-3, 3600.0)
+        _within(self, "servo_speed_dps", 1e-3, 3600.0)
+        require(self.servo_speed_dps >= self.velocity_limit_dps, "joint", "servo_speed_dps",
+                f">= velocity_limit_dps ({self.velocity_limit_dps})", self.servo_speed_dps)
+        _within(self, "id", 0, 252, "an integer")
+        _within(self, "model_number", 0, 65535, "an integer")
+        _within(self, "accel_limit_dps2", 1e-3, 1e6)
+        _within(self, "lag_tau_s", 1e-4, 10.0)
+        _within(self, "zero_raw", 0, COUNTS_PER_REV - 1, "an integer")
+        require(self.direction in (-1, 1), "joint", "direction", "+1 or -1", self.direction)
+        raw_lo, raw_hi = self.spec("").raw_limits
+        require(raw_lo >= 0 and raw_hi <= COUNTS_PER_REV - 1, "joint", "zero_raw",
+                "a zero so the whole range maps into 0..4095 counts", (raw_lo, raw_hi))
+
+    def spec(self, name: str) -> JointSpec:
+        return JointSpec(
+            name=name, servo_id=self.id, model_number=self.model_number,
+            min_pos=math.radians(self.min_deg), max_pos=math.radians(self.max_deg),
+            max_vel=math.radians(self.velocity_limit_dps),
+            max_acc=math.radians(self.accel_limit_dps2),
+            servo_speed=math.radians(self.servo_speed_dps), lag_tau_s=self.lag_tau_s,
+            zero_raw=self.zero_raw, direction=self.direction,
         )
-    return spec
 
 
-def _head(r: _Reader, t: Mapping[str, Any]) -> HeadGeometry:
-    eye = r.vec3(t, "eye_offset_m", "head.eye_offset_m")
-    if eye[1] != 0.0:
-        raise ConfigError(r.file, "head.eye_offset_m", "y == 0 (eyes on the sagittal plane)", eye)
-    return HeadGeometry(neck_base=r.vec3(t, "neck_base_m", "head.neck_base_m"), eye_offset=eye)
+@dataclass(frozen=True, slots=True)
+class _Head:
+    """``[head]``, in metres."""
+
+    neck_base_m: tuple[float, float, float]
+    eye_offset_m: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        require(self.eye_offset_m[1] == 0.0, "head", "eye_offset_m",
+                "y == 0 (eyes on the sagittal plane)", self.eye_offset_m)
 
 
-def _bus(r: _Reader, t: Mapping[str, Any]) -> BusSpec:
-    baud = r.integer(t, "baud", "bus.baud", 1, 10_000_000)
-    if baud not in VALID_BAUDS:
-        raise ConfigError(r.file, "bus.baud", f"one of {VALID_BAUDS}", baud)
-    return BusSpec(
-        baud=baud,
-        cycle_s=r.number(t, "cycle_s", "bus.cycle_s", 1e-4, 1.0),
-        return_delay_s=r.number(t, "return_delay_s", "bus.return_delay_s", 0.0, 0.01),
-        timeout_margin_s=r.number(t, "timeout_margin_s", "bus.timeout_margin_s", 1e-6, 1.0),
-    )
+@dataclass(frozen=True, slots=True)
+class _Bus:
+    """``[bus]``; its ``faults`` table is FaultConfig's to check (it names its own keys)."""
+
+    baud: int
+    cycle_s: float
+    return_delay_s: float
+    timeout_margin_s: float
+    faults: dict[str, Any]
+
+    def __post_init__(self) -> None:
+        require(self.baud in VALID_BAUDS, "bus", "baud", f"one of {VALID_BAUDS}", self.baud)
+        _within(self, "cycle_s", 1e-4, 1.0)
+        _within(self, "return_delay_s", 0.0, 0.01)
+        _within(self, "timeout_margin_s", 1e-6, 1.0)
+
+
+@dataclass(frozen=True, slots=True)
+class _File:
+    """The file's tables. ``joints`` is checked joint by joint, in ``JOINT_NAMES`` order."""
+
+    head: _Head
+    bus: _Bus
+    joints: dict[str, Any]
+    robot: dict[str, str] = field(default_factory=dict)   # descriptive: name, limits' source

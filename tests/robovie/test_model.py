@@ -91,3 +91,44 @@ def test_unreadable_and_invalid_files(tmp_path: Path) -> None:
     bad.write_text("[joints\n")
     with pytest.raises(ConfigError, match="valid TOML"):
         RobovieModel.load(bad)
+
+
+@pytest.mark.parametrize(
+    ("edit", "key", "expected", "got"),
+    [
+        (lambda c: c["joints"]["neck_yaw"].update(id=1.5), "joints.neck_yaw.id",
+         "an integer", 1.5),
+        (lambda c: c["joints"]["l_elbow_bend"].pop("lag_tau_s"), "joints.l_elbow_bend.lag_tau_s",
+         "a value of type float", "missing"),
+        (lambda c: c["bus"].pop("cycle_s"), "bus.cycle_s", "a value of type float", "missing"),
+        (lambda c: c["joints"]["r_elbow_yaw"].update(id=300), "joints.r_elbow_yaw.id",
+         "an integer in [0, 252]", 300),
+        (lambda c: c["bus"].update(return_delay_s=0.5), "bus.return_delay_s",
+         "a number in [0.0, 0.01]", 0.5),
+        (lambda c: c["joints"]["neck_roll"].update(direction=0), "joints.neck_roll.direction",
+         "+1 or -1", 0),
+        (lambda c: c["head"].update(neck_base_m=[0.0, "x", 1.0]), "head.neck_base_m[1]",
+         "a finite number", "x"),
+        (lambda c: c["joints"]["neck_yaw"].update(gain=2.0), "joints.neck_yaw.gain",
+         "one of", "unknown key"),
+        (lambda c: c.update(extra={}), "extra", "one of", "unknown key"),
+    ],
+    ids=["wrong-type", "missing-joint-key", "missing-bus-key", "int-out-of-range",
+         "float-out-of-range", "derived", "vector-element", "unknown-joint-key", "unknown-table"],
+)
+def test_errors_say_file_key_path_and_what_was_expected(
+        edit: Any, key: str, expected: str, got: object) -> None:
+    cfg = _config()
+    edit(cfg)
+    with pytest.raises(ConfigError) as info:
+        RobovieModel.from_mapping(cfg, "robovie2.toml")
+    err = info.value
+    assert (err.file, err.key, err.got) == ("robovie2.toml", key, got)
+    assert err.expected.startswith(expected)
+    assert str(err).startswith(f"robovie2.toml: {key}: expected {expected}")
+
+
+def test_the_robot_table_is_optional_and_descriptive() -> None:
+    cfg = _config()
+    del cfg["robot"]
+    assert RobovieModel.from_mapping(cfg, str(DEFAULT_CONFIG)) == RobovieModel.load()
