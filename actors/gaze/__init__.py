@@ -24,16 +24,8 @@ from actors.gaze.control import (
 from actors.gaze.errors import GazeInputError, InvalidParameter
 from actors.gaze.gazefocus import GazeFocus, GazeFocusParams, gaze_focus, gaze_focus_batch
 from actors.gaze.gazemap import Component, GazeComponents, GazeEvent, GazeMap, GazeMapParams
-from actors.gaze.headpose import (
-    HeadFitParams,
-    HeadPose,
-    HeadTracker,
-    PoseFit,
-    PoseFits,
-    PoseHistory,
-    fit_pose,
-    fit_poses,
-)
+from actors.gaze.headpose import HeadFitParams, HeadPose, PoseFit, PoseFits, fit_pose, fit_poses
+from actors.gaze.headtracker import HeadTracker
 from actors.gaze.motorplans import (
     FollowFace,
     FollowFaceParams,
@@ -49,6 +41,7 @@ from actors.gaze.motorplans import (
     LookAroundState,
     PlanInputs,
 )
+from actors.gaze.posehistory import PoseHistory
 from actors.gaze.speaking import (
     PowerSpeechDetector,
     PowerSpeechParams,

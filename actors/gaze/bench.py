@@ -18,7 +18,8 @@ from actors.gaze._arrays import FloatArray
 from actors.gaze.control import BePolite, LookAtHuman, MutualAttention
 from actors.gaze.gazefocus import gaze_focus
 from actors.gaze.gazemap import GazeMap
-from actors.gaze.headpose import HeadTracker, fit_poses
+from actors.gaze.headpose import fit_poses
+from actors.gaze.headtracker import HeadTracker
 from actors.gaze.motorplans import FollowGaze, PlanInputs
 from actors.gaze.session import DEFAULT_CONFIG, with_scenario
 from actors.gaze.speaking import SpectralSpeechDetector

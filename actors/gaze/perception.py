@@ -18,7 +18,8 @@ from eica_async import ArraySample, Category, Process
 from .confirming import NodDetector, NodParams
 from .gazefocus import GazeFocusParams, gaze_focus
 from .gazemap import GazeMap, GazeMapParams
-from .headpose import HeadFitParams, HeadTracker, PoseHistory
+from .headpose import HeadFitParams
+from .headtracker import HeadTracker
 from .messages import (
     Annotation,
     Flag,
@@ -28,6 +29,7 @@ from .messages import (
     SoundBlock,
     Vec3,
 )
+from .posehistory import PoseHistory
 from .speaking import (
     PowerSpeechDetector,
     PowerSpeechParams,
