@@ -3,9 +3,10 @@
 Host A runs the router, the motion group (executer, reflex) and an observer;
 host B runs the plans (with the integrator) and control groups. Taking the link
 down must make the executer's side notice the integrator gone within the
-configured lease and hold still; bringing it back must resume the swarm with
-no process restarted, and every command the integrator published is either
-delivered or counted as missing (sequence gaps) by the executer's node.
+configured lease and hold still until the link is back; bringing it back must
+resume the swarm with no process restarted, and every command the integrator
+published is either delivered or counted as missing (sequence gaps) by the
+executer's node.
 """
 
 from __future__ import annotations
@@ -13,12 +14,12 @@ from __future__ import annotations
 import json
 import signal
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from deploy_helpers import Procs, distributed_config, eica, read_trace, router_cmd, wait_until
+from deploy_helpers import Procs, distributed_config, eica, router_cmd, wait_until
 from zenoh_helpers import Child, Hosts, NamespacesUnavailable, two_hosts
 
 pytestmark = pytest.mark.zenoh
@@ -26,6 +27,8 @@ pytestmark = pytest.mark.zenoh
 LEASE_S = 1.0      # transport.zenoh.lease_ms in configs/example-distributed.toml
 MARGIN_S = 0.75    # keep-alive period (lease / 4) and scheduling on a busy 2-core machine
 OUTAGE_S = 2.5
+RESUMED_S = 1.0    # the example executer's watchdog is 0.5 s
+MOVES = 50         # head moves within RESUMED_S: the 100 Hz sweep moves it every command
 COMMAND_KEY = "eica/demo/command/head"
 
 
@@ -47,6 +50,40 @@ def _events(child: Child, into: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def _integrator(events: list[dict[str, Any]], alive: bool, after: float) -> Any:
     return next((e for e in events if e["event"] == "presence" and e["t"] >= after
                  and e["name"].endswith("/integrator") and e["alive"] is alive), None)
+
+
+def _states(events: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return sorted((e for e in events if e["event"] == "msg"), key=lambda e: e["stamp"])
+
+
+def _published_at(states: list[dict[str, Any]], before: float) -> Callable[[dict[str, Any]], float]:
+    """When a state was published, on this process's clock, from its stamp (node time).
+
+    The observer's arrival time is no measure during the outage: the executer's states
+    kept coming at its rate but reached the observer (on the same host) only once the
+    link was back. Node time is the monotonic clock plus a constant, so the constant is
+    the least delay seen before the cut (less the smallest delivery latency, ~ms).
+    """
+    offset = min(e["t"] - e["stamp"] for e in states if e["t"] < before)
+    return lambda e: float(e["stamp"]) + offset
+
+
+def _commanded(states: list[dict[str, Any]], when: Callable[[dict[str, Any]], float],
+               after: float) -> bool:
+    """The newest states, all published after ``after``, show the executer commanded again:
+    no hold for RESUMED_S (longer than its watchdog) and the head moving all along.
+
+    Commands queued during the outage can arrive in one burst when the link is back: that
+    lifts the hold for one watchdog period and moves the head once; only fresh commands
+    keep it moving for longer.
+    """
+    run: list[dict[str, Any]] = []
+    for e in reversed(states):
+        if when(e) <= after or e["values"]["holding"]:
+            break
+        run.append(e)
+    return (bool(run) and run[0]["stamp"] - run[-1]["stamp"] >= RESUMED_S
+            and run[0]["values"]["applied"] - run[-1]["values"]["applied"] >= MOVES)
 
 
 def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
@@ -73,15 +110,12 @@ def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
     control = node("control", hosts.addr_b, in_b)
     events: list[dict[str, Any]] = []
 
-    def commands() -> int:  # integrated commands the executer's node received so far
-        return sum(isinstance(r["source"], list) for r in read_trace(tmp_path / "motion.jsonl"))
-
-    def resumed(after: float, n0: int) -> bool:
-        states = [e for e in _events(observer, events) if e["event"] == "msg" and e["t"] > after]
-        return bool(states) and not states[-1]["values"]["holding"] and commands() >= n0 + 50
+    def commanded(when: Callable[[dict[str, Any]], float], after: float) -> bool:
+        return _commanded(_states(_events(observer, events)), when, after)
 
     wait_until(lambda: _integrator(_events(observer, events), True, 0.0), 20.0, "the integrator")
-    wait_until(lambda: resumed(time.monotonic() - 1.0, 0), 10.0, "the executer to be commanded")
+    wait_until(lambda: commanded(lambda e: e["t"], 0.0), 10.0, "the executer to be commanded")
+    at = _published_at(_states(events), time.monotonic())
 
     hosts.link(up=False)
     down_at = time.monotonic()
@@ -89,18 +123,25 @@ def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
                       LEASE_S + MARGIN_S + 2.0, "the integrator to vanish")
     assert lost["t"] - down_at <= LEASE_S + MARGIN_S
     time.sleep(max(0.0, down_at + OUTAGE_S - time.monotonic()))
+    back_at = time.monotonic()   # nothing can have crossed the link before this
     hosts.link(up=True)
-    up_at, n_up = time.monotonic(), commands()
+    up_at = time.monotonic()
     wait_until(lambda: _integrator(_events(observer, events), True, up_at), 10.0,
                "the integrator to come back")
-    wait_until(lambda: resumed(up_at, n_up), 10.0, "the executer to resume")
-    held = [e for e in events if e["event"] == "msg" and e["values"]["holding"]]
-    # The executer holds within the lease: by its command watchdog (0.5 s) if its own view
-    # of the commander's liveliness is late, as it was at times here (up to ~3 s; noted in
-    # docs/status.md); the observer's liveliness view is asserted within the lease above.
-    assert held and held[0]["t"] - down_at <= LEASE_S + MARGIN_S + 0.1
+    wait_until(lambda: commanded(at, back_at), 10.0, "the executer to resume")
+    states = _states(events)
+    # Which command was the last through before the cut is a race; what matters is that
+    # from its first hold (within the lease) until the link is back the executer stays
+    # held, at one position. It holds by its command watchdog (0.5 s): its own view of
+    # the commander's liveliness has seen the loss only once the link was back (its node
+    # listens on the link; the observer, which does not, sees it within the lease).
+    hold = next(e for e in states if at(e) >= down_at and e["values"]["holding"])
+    assert at(hold) - down_at <= LEASE_S + MARGIN_S + 0.1
+    outage = [e for e in states if at(hold) <= at(e) < back_at]
+    assert at(outage[-1]) >= back_at - LEASE_S   # it kept stepping through the outage
+    assert all(e["values"]["holding"] for e in outage)   # no resume while unreachable
     assert len({(e["values"]["yaw"], e["values"]["pitch"], e["values"]["applied"])
-                for e in held}) == 1   # nothing moved while the commander was unreachable
+                for e in outage}) == 1   # nothing moved while the commander was unreachable
     assert all(p.proc.poll() is None for p in (router, motion, plans, control))  # no restart
 
     # Stop host B first so everything its integrator sent has had its chance to arrive.
@@ -113,6 +154,7 @@ def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
     subs = got["eica/demo/command/*"]
     assert subs
     for sub in subs:  # the executer's stream and the trace writer
+        assert set(sub["senders"]) == {pub["sender"]}   # only the integrator's commands
         first, last, count = sub["senders"][pub["sender"]]
         gaps = last - first + 1 - count
         assert sub["gaps"] == gaps                  # every missing command is counted
