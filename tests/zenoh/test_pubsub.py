@@ -238,6 +238,26 @@ async def test_sequence_gaps_are_counted_as_dropped() -> None:
         assert a.stats.dropped == 5
 
 
+async def test_sequence_tracking_survives_restarts_and_ignores_foreign_attachments() -> None:
+    async with transport_pair() as (a, b):
+        rec = Recorder()
+        a.subscribe("eica/r/sensor/s", rec)
+        foreign = b.session.declare_publisher("eica/r/sensor/s")
+        await synced(a, b)
+        sender = b"\x02" * 8
+        # 1..3, the sender restarts at 1, then skips 3: one lost; a 15-byte attachment
+        # is not ours and counts for nothing.
+        for i, seq in enumerate((1, 2, 3, 1, 2, 4)):
+            foreign.put(Codec().encode(sample(i)), attachment=sender + seq.to_bytes(8, "little"))
+        foreign.put(Codec().encode(sample(6)), attachment=b"\x03" * 15)
+        with anyio.fail_after(5):
+            await rec.until(lambda items: len(items) == 7)
+        assert a.counters()["dropped"] == 1
+        (entry,) = a.accounting()["subscriptions"]["eica/r/sensor/s"]
+        assert entry["senders"] == {sender.hex(): [1, 4, 6]}
+        assert entry["delivered"] == 7
+
+
 async def test_closing_a_subscription_during_a_flood_neither_deadlocks_nor_delivers_after() -> None:
     async with transport_pair() as (a, b):
         rec = Recorder()

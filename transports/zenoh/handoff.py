@@ -50,6 +50,7 @@ class Handoff:
         self.presence = Inbox(self, None, max(sizes.control, 1024))
         self.inboxes = {q: Inbox(self, q, sizes.of(q)) for q in DRAIN_ORDER}
         self._order = (self.presence, *(self.inboxes[q] for q in DRAIN_ORDER))
+        self._queues = tuple(inbox.items for inbox in self._order)
         self.batch = batch
         # Read and written under the GIL by both sides; a lost race costs at
         # most one spare drain, never a missed one (the drain clears it first).
@@ -84,10 +85,12 @@ class Handoff:
         self.pending = False
         self.wakeups += 1
         budget = self.batch
-        for inbox in self._order:
-            items = inbox.items
+        for items in self._queues:
+            if not items:  # most drains find one queue non-empty: skip the rest cheaply
+                continue
+            popleft = items.popleft
             while items and budget:
-                target, key, payload = items.popleft()
+                target, key, payload = popleft()
                 budget -= 1
                 try:
                     target.deliver(key, payload)
@@ -97,7 +100,7 @@ class Handoff:
         if self.dirty:
             self.dirty = False
             self.on_counts()
-        if budget == 0 and self._loop is not None and any(i.items for i in self._order):
+        if budget == 0 and self._loop is not None and any(self._queues):
             # More than a batch queued: yield to other loop work, then go on.
             self.pending = True
             self._loop.call_soon(self.drain)
