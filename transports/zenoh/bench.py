@@ -31,6 +31,7 @@ import zenoh
 
 from eica_async.codec import Codec
 from eica_async.messages import Message, Sample
+from eica_async.runner import precise_loop
 from eica_async.topics import QoS
 
 from .settings import ZenohSettings
@@ -41,7 +42,8 @@ FLOOD = 100_000       # per round
 ROUNDS = 3            # raw and eica alternate, so drifting machine load hits both
 PACED_HZ = 460.0
 PACED_S = 3.0
-MARK_STAMP = -1.0     # a Sample with this stamp ends a counted segment
+MARK_STAMP = -1.0     # a Sample with this stamp ends a counted segment; values["seg"] numbers it
+MAX_SEGMENTS = 256    # segment numbers the raw peer knows the marks of
 _MARK_TRIES = 40
 _MARK_WAIT_S = 0.25
 
@@ -54,13 +56,26 @@ def keys(kind: str) -> tuple[str, str, str]:
 
 
 def bench_zenoh(pings: int = PINGS, flood: int = FLOOD, rounds: int = ROUNDS,
-                paced_s: float = PACED_S) -> dict[str, float]:
-    """Round-trip latency, one-way throughput and subscriber CPU at 460 Hz, eica vs raw."""
+                paced_s: float = PACED_S, loop: str = "select") -> dict[str, float]:
+    """Round-trip latency, one-way throughput and subscriber CPU at 460 Hz, eica vs raw.
+
+    ``loop``: the eica side's event loop, "select" (what ``eica node`` runs:
+    ``runner.precise_loop``) or "epoll" (asyncio's default). The raw side has none.
+    """
     port = _free_port()
     settings = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",))
     endpoint = f"tcp/127.0.0.1:{port}"
-    with _peer("raw", endpoint) as raw_peer, _peer("eica", endpoint) as eica_peer:
-        return anyio.run(_drive, settings, raw_peer, eica_peer, pings, flood, rounds, paced_s)
+    with _peer("raw", endpoint, loop) as raw_peer, _peer("eica", endpoint, loop) as eica_peer:
+        return anyio.run(_drive, settings, raw_peer, eica_peer, pings, flood, rounds, paced_s,
+                         backend_options=_loop_options(loop))
+
+
+def _loop_options(loop: str) -> dict[str, Any]:
+    if loop == "select":
+        return {"loop_factory": precise_loop}
+    if loop == "epoll":
+        return {}
+    raise ValueError(f"loop must be 'select' or 'epoll', not {loop!r}")
 
 
 async def _drive(settings: ZenohSettings, raw_peer: _Peer, eica_peer: _Peer, pings: int,
@@ -108,6 +123,11 @@ def _message(i: int) -> Sample:
     return Sample(stamp=float(i), values={k: 0.5 * i for k in "abcdef"})
 
 
+def _mark(seg: int) -> Sample:
+    """The end of segment ``seg`` (a repeated mark of an earlier one must not end a later one)."""
+    return Sample(stamp=MARK_STAMP, values={"seg": float(seg)})
+
+
 # --- the drivers: raw zenoh, and the eica transport ----------------------------
 class _RawDriver:
     """Plain zenoh publishers and a callback, on the driver's session."""
@@ -122,7 +142,8 @@ class _RawDriver:
         self.sub = session.declare_subscriber(pong, lambda _s: self.pong.set())
         codec = Codec()
         self.payloads = [codec.encode(_message(i)) for i in range(64)]
-        self.mark_payload = codec.encode(Sample(stamp=MARK_STAMP, values={}))
+        self.marks = [codec.encode(_mark(seg)) for seg in range(MAX_SEGMENTS)]
+        self.seg = 0
 
     def wait_for_peer(self, peer: _Peer) -> None:
         deadline = time.monotonic() + 10.0
@@ -131,8 +152,8 @@ class _RawDriver:
                 raise TimeoutError("raw bench peer did not answer")
             self.ping.put(self.payloads[0])
             self.pong.wait(0.05)
-        self.data.put(self.mark_payload)
-        peer.report()  # discard the warm-up segment
+        self.data.put(self.marks[0])
+        peer.report(0)  # discard the warm-up segment
 
     def latencies(self, n: int) -> list[float]:
         out = []
@@ -146,12 +167,13 @@ class _RawDriver:
 
     def segment(self, peer: _Peer, n: int, hz: float | None) -> dict[str, float]:
         put, payloads = self.data.put, self.payloads
-        peer.discard()
+        self.seg += 1
+        mark = self.marks[self.seg]
         for i in _paced(n, hz):
             put(payloads[i & 63])
         for _ in range(_MARK_TRIES):
-            put(self.mark_payload)
-            seg = peer.try_report(_MARK_WAIT_S)
+            put(mark)
+            seg = peer.try_report(_MARK_WAIT_S, self.seg)
             if seg is not None:
                 return seg
         raise RuntimeError("raw bench peer never saw the end mark")
@@ -166,7 +188,7 @@ class _EicaDriver:
         self.pong = anyio.Event()
         transport.subscribe(pong, self._on_pong)
         self.msgs = [_message(i) for i in range(64)]
-        self.mark = Sample(stamp=MARK_STAMP, values={})
+        self.seg = 0
 
     def _on_pong(self, _key: str, _msg: Message) -> None:
         self.pong.set()
@@ -177,8 +199,8 @@ class _EicaDriver:
                 self.transport.publish(self.ping, self.msgs[0])
                 with anyio.move_on_after(0.05):
                     await self.pong.wait()
-        self.transport.publish(self.data, self.mark)
-        await anyio.to_thread.run_sync(peer.report)
+        self.transport.publish(self.data, _mark(0))
+        await anyio.to_thread.run_sync(peer.report, 0)
 
     async def latencies(self, n: int) -> list[float]:
         out = []
@@ -194,13 +216,14 @@ class _EicaDriver:
 
     async def segment(self, peer: _Peer, n: int, hz: float | None) -> dict[str, float]:
         publish, data, msgs = self.transport.publish, self.data, self.msgs
-        peer.discard()
+        self.seg += 1
+        mark = _mark(self.seg)
         for i in _paced(n, hz):
             publish(data, msgs[i & 63], QoS.DEFAULT)
         # The mark can be lost when the peer's hand-off queue overflows: repeat it.
         for _ in range(_MARK_TRIES):
-            publish(data, self.mark, QoS.DEFAULT)
-            seg = await anyio.to_thread.run_sync(peer.try_report, _MARK_WAIT_S)
+            publish(data, mark, QoS.DEFAULT)
+            seg = await anyio.to_thread.run_sync(peer.try_report, _MARK_WAIT_S, self.seg)
             if seg is not None:
                 return seg
         raise RuntimeError("eica bench peer never saw the end mark")
@@ -235,31 +258,33 @@ class _Peer:
             if line.startswith('{"count"'):
                 self.reports.put(json.loads(line))
 
-    def report(self, timeout: float = 30.0) -> dict[str, float]:
-        try:
-            return self.reports.get(timeout=timeout)
-        except queue.Empty:
+    def report(self, seg: int, timeout: float = 30.0) -> dict[str, float]:
+        out = self.try_report(timeout, seg)
+        if out is None:
             code = self.proc.poll()
-            raise RuntimeError(f"bench peer sent no report (exit code {code})") from None
+            raise RuntimeError(f"bench peer sent no report (exit code {code})")
+        return out
 
-    def try_report(self, timeout: float) -> dict[str, float] | None:
-        try:
-            return self.reports.get(timeout=timeout)
-        except queue.Empty:
-            return None
-
-    def discard(self) -> None:
-        while not self.reports.empty():
-            self.reports.get_nowait()
+    def try_report(self, timeout: float, seg: int) -> dict[str, float] | None:
+        """The report ending segment ``seg``; earlier segments' reports are skipped."""
+        deadline = time.monotonic() + timeout
+        while True:
+            try:
+                report = self.reports.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                return None
+            if report["seg"] == seg:
+                return report
 
 
 @contextlib.contextmanager
-def _peer(kind: str, endpoint: str) -> Iterator[_Peer]:
+def _peer(kind: str, endpoint: str, loop: str) -> Iterator[_Peer]:
     env = dict(os.environ)
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "transports.zenoh.bench", "--peer", kind, "--connect", endpoint],
+        [sys.executable, "-m", "transports.zenoh.bench", "--peer", kind, "--connect", endpoint,
+         "--loop", loop],
         stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True, env=env)
     try:
         yield _Peer(proc)
@@ -274,10 +299,16 @@ def _peer(kind: str, endpoint: str) -> Iterator[_Peer]:
 
 
 class _Counter:
-    """Counts a segment of messages; a mark ends it and prints its figures."""
+    """Counts a segment of messages; a mark ends it and prints its figures.
 
-    def __init__(self) -> None:
+    The driver repeats a mark until it hears back, so a copy of an old mark can
+    arrive inside the next segment: only a higher segment number ends a segment.
+    """
+
+    def __init__(self, emit: Callable[[str], None] = print) -> None:
         self.count, self.first, self.last, self.cpu0 = 0, 0.0, 0.0, 0.0
+        self.seg = -1
+        self.emit = emit
 
     def hit(self) -> None:
         now = time.perf_counter()
@@ -286,11 +317,13 @@ class _Counter:
         self.count += 1
         self.last = now
 
-    def mark(self) -> None:
+    def mark(self, seg: int) -> None:
+        if seg <= self.seg:
+            return
         cpu = time.process_time() - self.cpu0 if self.count else 0.0
-        print(json.dumps({"count": self.count, "wall": self.last - self.first, "cpu": cpu}),
-              flush=True)
-        self.count = 0
+        self.emit(json.dumps({"count": self.count, "wall": self.last - self.first, "cpu": cpu,
+                              "seg": seg}))
+        self.seg, self.count = seg, 0
 
 
 def _peer_raw(endpoint: str) -> None:
@@ -299,14 +332,16 @@ def _peer_raw(endpoint: str) -> None:
     ping, pong_key, data = keys("raw")
     pong = session.declare_publisher(pong_key, priority=zenoh.Priority.DATA,
                                      congestion_control=zenoh.CongestionControl.BLOCK)
-    counter = _Counter()
-    mark = Codec().encode(Sample(stamp=MARK_STAMP, values={}))
+    counter = _Counter(_emit)
+    codec = Codec()
+    marks = {codec.encode(_mark(seg)): seg for seg in range(MAX_SEGMENTS)}
 
     def on_data(sample: zenoh.Sample) -> None:
-        if sample.payload.to_bytes() == mark:
-            counter.mark()
-        else:
+        seg = marks.get(sample.payload.to_bytes())
+        if seg is None:
             counter.hit()
+        else:
+            counter.mark(seg)
 
     subs = [session.declare_subscriber(ping, lambda s: pong.put(s.payload.to_bytes())),
             session.declare_subscriber(data, on_data)]
@@ -318,7 +353,7 @@ def _peer_raw(endpoint: str) -> None:
 async def _peer_eica(endpoint: str) -> None:
     transport = ZenohTransport(ZenohSettings(listen=(), connect=(endpoint,)), Codec())
     await transport.start()
-    counter = _Counter()
+    counter = _Counter(_emit)
     ping, pong, data = keys("eica")
 
     def on_ping(_key: str, msg: Message) -> None:
@@ -326,7 +361,7 @@ async def _peer_eica(endpoint: str) -> None:
 
     def on_data(_key: str, msg: Message) -> None:
         if isinstance(msg, Sample) and msg.stamp == MARK_STAMP:
-            counter.mark()
+            counter.mark(int(msg.values.get("seg", -1.0)))
         else:
             counter.hit()
 
@@ -334,6 +369,10 @@ async def _peer_eica(endpoint: str) -> None:
     transport.subscribe(data, on_data)
     await anyio.to_thread.run_sync(sys.stdin.read, abandon_on_cancel=True)
     await transport.aclose()
+
+
+def _emit(line: str) -> None:
+    print(line, flush=True)
 
 
 # --- figures --------------------------------------------------------------------
@@ -367,15 +406,17 @@ def main(argv: list[str] | None = None, emit: Callable[[str], None] = print) -> 
     parser = argparse.ArgumentParser(prog="python -m transports.zenoh.bench")
     parser.add_argument("--peer", choices=("raw", "eica"))
     parser.add_argument("--connect")
+    parser.add_argument("--loop", choices=("select", "epoll"), default="select",
+                        help="the eica side's event loop (eica nodes run on select)")
     args = parser.parse_args(argv)
     if args.peer:  # stdout carries the figures: logs go to stderr
         structlog.configure(logger_factory=structlog.PrintLoggerFactory(sys.stderr))
     if args.peer == "raw":
         _peer_raw(args.connect)
     elif args.peer == "eica":
-        anyio.run(_peer_eica, args.connect)
+        anyio.run(_peer_eica, args.connect, backend_options=_loop_options(args.loop))
     else:
-        emit(json.dumps(bench_zenoh()))
+        emit(json.dumps(bench_zenoh(loop=args.loop)))
     return 0
 
 
