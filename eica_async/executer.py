@@ -33,6 +33,9 @@ class Executer(Actor):
     base_rate_hz: ClassVar[float] = 200.0
     #: the actor whose liveliness says the robot is being commanded
     commander: ClassVar[str] = "integrator"
+    #: commands that, arriving while the commander is reported lost, show it is back
+    #: (see ``_command_while_lost``)
+    commands_to_resume: ClassVar[int] = 10
 
     async def on_start(self) -> None:
         self._commands = self.stream(Category.COMMAND, "*", ChannelCommand, maxsize=256,
@@ -44,6 +47,7 @@ class Executer(Actor):
         self.latest: dict[str, ChannelCommand] = {}
         self.holds: dict[str, dict[str, Hold]] = {}   # channel -> dof -> hold
         self.commander_alive: bool | None = None
+        self._since_loss = 0  # commands that arrived since the commander was reported lost
         self._watching = False
 
     def _watch_commander(self) -> None:
@@ -55,13 +59,27 @@ class Executer(Actor):
 
     def _presence(self, _name: str, alive: bool) -> None:
         was, self.commander_alive = self.commander_alive, alive
+        self._since_loss = 0
         if was is not alive:
             self.on_commander(alive)
+
+    def _command_while_lost(self) -> None:
+        """Liveliness can report a commander lost after it is back: across a cut link zenoh
+        has delivered the old token's late "gone" after the new token's "alive", and nothing
+        later undoes it, which would hold the robot for good. A steady flow of commands
+        shows the commander is there; a few in flight from one that died do not."""
+        self._since_loss += 1
+        if self._since_loss >= self.commands_to_resume:
+            self.log.warning("commands arrive from a commander reported lost: resuming",
+                             commands=self._since_loss)
+            self._presence(self.commander, True)
 
     async def step(self) -> None:
         if not self._watching:
             self._watch_commander()
         for cmd in self._commands.drain():
+            if self.commander_alive is False:
+                self._command_while_lost()
             self.latest[cmd.channel] = cmd
             self.on_command(cmd)
         for r in self._reflexes.drain():
