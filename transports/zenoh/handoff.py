@@ -5,11 +5,20 @@ queue and, when no wake-up is pending yet, schedule ONE drain on the loop: a
 burst of a thousand samples costs one ``call_soon_threadsafe`` (a per-message
 one caps near 86,000 msg/s here). The drain runs on the loop thread, where all
 decoding and every handler call happen, in priority order (reflex first).
+
+On Linux the wake-up is an eventfd the loop watches rather than
+``call_soon_threadsafe``: one ``write`` from the callback thread and one ``read`` on
+the loop instead of a handle, a socket ``send`` and the loop's two ``recv`` of its
+self-pipe; at 460 Hz, where each sample is its own burst, that is measured CPU
+(see ``bench``).
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import os
+import weakref
 from collections import deque
 from collections.abc import Callable
 from typing import Any, Protocol
@@ -60,12 +69,27 @@ class Handoff:
         self.wakeups = 0
         self.handler_errors = 0
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._efd: int | None = None
 
     def bind(self, loop: asyncio.AbstractEventLoop) -> None:
         self._loop = loop
+        efd = _eventfd()
+        if efd is None:
+            return
+        try:
+            loop.add_reader(efd, self._on_wake)
+        except NotImplementedError:  # a loop without readers: call_soon_threadsafe it is
+            os.close(efd)
+            return
+        self._efd = efd
+        # Closed only with this object: a callback still running on zenoh's thread
+        # holds it (through its inbox), so it never writes to a closed, reused fd.
+        weakref.finalize(self, os.close, efd)
 
     def unbind(self) -> None:
-        self._loop = None
+        loop, self._loop = self._loop, None
+        if loop is not None and self._efd is not None and not loop.is_closed():
+            loop.remove_reader(self._efd)
         for inbox in self._order:
             inbox.items.clear()
 
@@ -75,10 +99,20 @@ class Handoff:
         if loop is None:
             return
         self.pending = True
+        efd = self._efd
         try:
-            loop.call_soon_threadsafe(self.drain)
-        except RuntimeError:  # the loop closed under us: nothing left to deliver to
+            if efd is not None:
+                os.eventfd_write(efd, 1)
+            else:
+                loop.call_soon_threadsafe(self.drain)
+        except (RuntimeError, OSError):  # the loop closed under us: nothing to deliver to
             self.pending = False
+
+    def _on_wake(self) -> None:
+        if self._efd is not None:
+            with contextlib.suppress(BlockingIOError):  # already read by an earlier wake
+                os.eventfd_read(self._efd)
+        self.drain()
 
     def drain(self) -> None:
         """Deliver up to ``batch`` queued items, on the loop thread."""
@@ -108,3 +142,15 @@ class Handoff:
 
 def _nothing() -> None:
     pass
+
+
+def _eventfd() -> int | None:
+    """A non-blocking eventfd, or None where the platform has none."""
+    make = getattr(os, "eventfd", None)
+    if make is None:
+        return None
+    try:
+        fd: int = make(0, os.EFD_NONBLOCK | os.EFD_CLOEXEC)
+    except OSError:
+        return None
+    return fd
