@@ -41,7 +41,7 @@ PINGS = 1000          # per round
 FLOOD = 100_000       # per round
 ROUNDS = 3            # raw and eica alternate, so drifting machine load hits both
 PACED_HZ = 460.0
-PACED_S = 3.0
+PACED_S = 6.0         # per side, split over the rounds
 MARK_STAMP = -1.0     # a Sample with this stamp ends a counted segment; values["seg"] numbers it
 MAX_SEGMENTS = 256    # segment numbers the raw peer knows the marks of
 _MARK_TRIES = 40
@@ -98,17 +98,22 @@ async def _drive(settings: ZenohSettings, raw_peer: _Peer, eica_peer: _Peer, pin
                               ("eica", await eica.segment(eica_peer, flood, None))):
                 rate[kind].append(_rate(seg))
                 got[kind].append(seg["count"] / flood)
-        paced = int(PACED_HZ * paced_s)
-        raw_cpu = _cpu(raw.segment(raw_peer, paced, PACED_HZ))
-        eica_cpu = _cpu(await eica.segment(eica_peer, paced, PACED_HZ))
+        # Paced rounds alternate too (each side's time split in rounds, raw then eica):
+        # one segment per side let a burst of someone else's load land on one side only
+        # (per-run CPU ratios 1.2-2.8 here in one session).
+        paced = max(1, int(PACED_HZ * paced_s / rounds))
+        cpu: dict[str, list[float]] = {"raw": [], "eica": []}
+        for _ in range(rounds):
+            cpu["raw"].append(_cpu(raw.segment(raw_peer, paced, PACED_HZ)))
+            cpu["eica"].append(_cpu(await eica.segment(eica_peer, paced, PACED_HZ)))
     finally:
         await transport.aclose()
     out = {
         "latency_p50_us": _pct(lat["eica"], 50), "latency_p99_us": _pct(lat["eica"], 99),
         "raw_latency_p50_us": _pct(lat["raw"], 50), "raw_latency_p99_us": _pct(lat["raw"], 99),
         "msgs_per_s": _median(rate["eica"]), "raw_msgs_per_s": _median(rate["raw"]),
-        "subscriber_cpu_us_per_msg_460hz": eica_cpu,
-        "raw_subscriber_cpu_us_per_msg_460hz": raw_cpu,
+        "subscriber_cpu_us_per_msg_460hz": _median(cpu["eica"]),
+        "raw_subscriber_cpu_us_per_msg_460hz": _median(cpu["raw"]),
     }
     figures = {k: round(v, 1) for k, v in out.items()}
     # A flood faster than the subscriber: what share reached the handler (the rest was
