@@ -42,7 +42,7 @@ GAZE_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "gaze.toml"
 
 
 def bench_replay(run_s: float = 4.0, rounds: int = 4, replay_s: float = 20.0,
-                 repeats: int = 2, config_path: str | Path = GAZE_CONFIG) -> dict[str, float]:
+                 repeats: int = 5, config_path: str | Path = GAZE_CONFIG) -> dict[str, float]:
     """``{"record_overhead_percent": ..., "recorder_own_cpu_percent": ...,
     "replay_robot_s_per_wall_s": ...}``."""
     figures = replay_figures(run_s, rounds, replay_s, repeats, config_path)
@@ -51,7 +51,7 @@ def bench_replay(run_s: float = 4.0, rounds: int = 4, replay_s: float = 20.0,
 
 
 def replay_figures(run_s: float = 4.0, rounds: int = 4, replay_s: float = 20.0,
-                   repeats: int = 2, config_path: str | Path = GAZE_CONFIG) -> dict[str, float]:
+                   repeats: int = 5, config_path: str | Path = GAZE_CONFIG) -> dict[str, float]:
     """The two figures and what they are made of (CPU seconds, message counts)."""
     registry = ComponentRegistry.with_plugins()
     config = load_config(config_path, registry)
