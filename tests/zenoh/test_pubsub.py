@@ -292,3 +292,38 @@ async def test_use_before_start_and_after_close_raises() -> None:
         await a.aclose()
         with pytest.raises(ClosedError):
             a.declare_presence("eica/r/actor/x")
+
+
+async def test_a_late_gone_for_a_token_still_alive_is_taken_back() -> None:
+    # Across a cut link zenoh has delivered the old token's "gone" after the new token's
+    # "alive" (same key): the transport asks zenoh again a little later.
+    async with transport_pair() as (a, b):
+        rec = Recorder()
+        name = "eica/r/alive/integrator"
+        a.watch_presence("eica/r/alive/*", rec)
+        b.declare_presence(name)
+        with anyio.fail_after(5):
+            await rec.until(lambda items: (name, True) in items)
+        tracker = a._tracker
+        assert tracker is not None
+        tracker.deliver(name, False)  # the late "gone", as zenoh's thread hands it over
+        with anyio.fail_after(5):
+            await rec.until(lambda items: len(items) == 3)
+        assert rec.items == [(name, True), (name, False), (name, True)]
+        assert name in a.peers("eica/**")
+
+
+async def test_a_real_gone_stays_gone_after_the_recheck() -> None:
+    async with transport_pair() as (a, b):
+        rec = Recorder()
+        name = "eica/r/alive/integrator"
+        a.watch_presence("eica/r/alive/*", rec)
+        token = b.declare_presence(name)
+        with anyio.fail_after(5):
+            await rec.until(lambda items: (name, True) in items)
+        token.close()
+        with anyio.fail_after(5):
+            await rec.until(lambda items: (name, False) in items)
+            await eventually(lambda: a.counters()["presence_rechecks"] == 1)
+        assert rec.items == [(name, True), (name, False)]
+        assert name not in a.peers("eica/**")

@@ -45,6 +45,10 @@ ZENOH_QOS: dict[QoS, tuple[zenoh.Priority, bool, zenoh.CongestionControl]] = {
 _MAX_TRACKED_SENDERS = 4096
 _ATTACHMENT = struct.Struct("<8sQ")  # sender id, sequence number (see the module docstring)
 _LOG_EVERY = 1000
+# A "gone" is checked once more this long after it arrives (see `_recheck`); the query
+# waits at most the timeout for replies (a cut link answers nothing).
+_RECHECK_S = 0.25
+_RECHECK_TIMEOUT_S = 2.0
 
 
 class _Publisher:
@@ -150,6 +154,7 @@ class _Watch:
         self.alive: set[str] = set()
         self.closed = False
         self.overflow = 0
+        self.rechecks = 0  # liveliness queries after a "gone" that have ended
         self.zsub: Any = None
 
     def callback(self) -> Callable[[zenoh.Sample], None]:
@@ -168,6 +173,29 @@ class _Watch:
 
         return on_liveliness
 
+    def reply_handler(self) -> zenoh.handlers.Callback[zenoh.Reply]:
+        """Replies to a liveliness query, handed over like the subscriber's samples; the
+        query's end is counted (``rechecks``)."""
+        inbox = self.owner._handoff.presence
+        items, cap, handoff = inbox.items, inbox.capacity, inbox.handoff
+
+        def on_reply(reply: zenoh.Reply) -> None:
+            sample = reply.ok
+            if sample is None:
+                return
+            if len(items) >= cap:
+                self.overflow += 1
+                handoff.dirty = True
+                return
+            items.append((self, str(sample.key_expr), True))
+            if not handoff.pending:
+                handoff.wake()
+
+        def on_done() -> None:
+            self.rechecks += 1
+
+        return zenoh.handlers.Callback(on_reply, on_done)
+
     def deliver(self, key: str, alive: Any) -> None:
         if self.closed or (key in self.alive) == alive:
             return
@@ -175,6 +203,8 @@ class _Watch:
             self.alive.add(key)
         else:
             self.alive.discard(key)
+            if self.zsub is not None:  # watches fed by the tracker follow its view
+                self.owner._recheck(self, key)
         self.handler(key, bool(alive))
 
     def close(self) -> None:
@@ -388,6 +418,20 @@ class ZenohTransport(Transport):
         self._watches.append(watch)
         return watch
 
+    def _recheck(self, watch: _Watch, key: str) -> None:
+        """Ask zenoh again, a little after a "gone", whether ``key`` is alive: across a cut
+        link zenoh has delivered an old token's late "gone" after the new token's "alive"
+        (same key), which no later event undoes. A token still there is reported again."""
+        asyncio.get_running_loop().call_later(_RECHECK_S, self._query_presence, watch, key)
+
+    def _query_presence(self, watch: _Watch, key: str) -> None:
+        if watch.closed or self._session is None or key in watch.alive:
+            return
+        try:
+            self._session.liveliness().get(key, watch.reply_handler(), timeout=_RECHECK_TIMEOUT_S)
+        except zenoh.ZError as exc:
+            log.warning("cannot query liveliness", key=key, error=str(exc))
+
     def _close_watch(self, watch: _Watch) -> None:
         if watch.closed:
             return
@@ -418,6 +462,7 @@ class ZenohTransport(Transport):
             "rejected": self.stats.rejected, "dropped": self.stats.dropped,
             "handoff_overflow": self.stats.handoff_overflow,
             "presence_overflow": sum(w.overflow for w in self._watches),
+            "presence_rechecks": sum(w.rechecks for w in self._watches),
             "handler_errors": self._handoff.handler_errors,
             "wakeups": self._handoff.wakeups,
             "publishers": len(self._publishers), "subscriptions": len(self._subs),
