@@ -15,6 +15,7 @@ from eica_async.codec import Codec, Limits
 from eica_async.errors import ClosedError, TransportError
 from eica_async.messages import Action, ReflexAction, Sample
 from eica_async.topics import QoS
+from eica_async.transport import Subscription
 from transports.zenoh import HandoffSizes, ZenohTransport
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.anyio]
@@ -294,36 +295,39 @@ async def test_use_before_start_and_after_close_raises() -> None:
             a.declare_presence("eica/r/actor/x")
 
 
+_INTEGRATOR = "eica/r/alive/integrator"
+
+
+async def _watching(a: ZenohTransport, b: ZenohTransport) -> tuple[Recorder, Subscription]:
+    """``a`` watches the presence of an integrator ``b`` declares, once it is seen."""
+    rec = Recorder()
+    a.watch_presence("eica/r/alive/*", rec)
+    token = b.declare_presence(_INTEGRATOR)
+    with anyio.fail_after(5):
+        await rec.until(lambda items: (_INTEGRATOR, True) in items)
+    return rec, token
+
+
 async def test_a_late_gone_for_a_token_still_alive_is_taken_back() -> None:
     # Across a cut link zenoh has delivered the old token's "gone" after the new token's
     # "alive" (same key): the transport asks zenoh again a little later.
     async with transport_pair() as (a, b):
-        rec = Recorder()
-        name = "eica/r/alive/integrator"
-        a.watch_presence("eica/r/alive/*", rec)
-        b.declare_presence(name)
-        with anyio.fail_after(5):
-            await rec.until(lambda items: (name, True) in items)
+        rec, _ = await _watching(a, b)
         tracker = a._tracker
         assert tracker is not None
-        tracker.deliver(name, False)  # the late "gone", as zenoh's thread hands it over
+        tracker.deliver(_INTEGRATOR, False)  # the late "gone", as zenoh's thread hands it over
         with anyio.fail_after(5):
             await rec.until(lambda items: len(items) == 3)
-        assert rec.items == [(name, True), (name, False), (name, True)]
-        assert name in a.peers("eica/**")
+        assert rec.items == [(_INTEGRATOR, True), (_INTEGRATOR, False), (_INTEGRATOR, True)]
+        assert _INTEGRATOR in a.peers("eica/**")
 
 
 async def test_a_real_gone_stays_gone_after_the_recheck() -> None:
     async with transport_pair() as (a, b):
-        rec = Recorder()
-        name = "eica/r/alive/integrator"
-        a.watch_presence("eica/r/alive/*", rec)
-        token = b.declare_presence(name)
-        with anyio.fail_after(5):
-            await rec.until(lambda items: (name, True) in items)
+        rec, token = await _watching(a, b)
         token.close()
         with anyio.fail_after(5):
-            await rec.until(lambda items: (name, False) in items)
+            await rec.until(lambda items: (_INTEGRATOR, False) in items)
             await eventually(lambda: a.counters()["presence_rechecks"] == 1)
-        assert rec.items == [(name, True), (name, False)]
-        assert name not in a.peers("eica/**")
+        assert rec.items == [(_INTEGRATOR, True), (_INTEGRATOR, False)]
+        assert _INTEGRATOR not in a.peers("eica/**")
