@@ -154,6 +154,9 @@ class GazeMap:
         """id of the component the last fixation created or reinforced."""
         self.rejected_inputs = 0
         """count of foci that were not finite 3-vectors (treated as no focus)."""
+        self.spread_scale = 1.0
+        """new components start at ``sigma0`` times this (capped at ``sigma_max``): the caller
+        widens them when the gaze focus is known to be noisier than a clean measurement."""
 
     def __len__(self) -> int:
         return self._n
@@ -225,7 +228,8 @@ class GazeMap:
         wr = self._next_recency()
         k = self._n
         self._w[k], self._mu[k] = p.w0 / self._scale, h
-        self._set_sigma(k, p.sigma0)
+        scale = self.spread_scale
+        self._set_sigma(k, p.sigma0 if scale <= 1.0 else min(p.sigma_max, p.sigma0 * scale))
         self._wr[k], self._t[k], self._ids[k] = wr, now, self._next_id
         self.last_component = self._next_id
         self._next_id += 1

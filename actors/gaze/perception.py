@@ -13,7 +13,7 @@ import numpy as np
 from actors.robovie.kinematics import HeadKinematics
 from actors.robovie.messages import JointState
 from actors.robovie.model import RobovieModel
-from eica_async import ArraySample, Category, Process
+from eica_async import ArraySample, Category, Process, Sample
 
 from .confirming import NodDetector, NodParams
 from .gazefocus import GazeFocusParams, gaze_focus
@@ -97,6 +97,8 @@ class HumanHead(Process):
         self._key = self.key(Category.PERCEPT, "human_head")
         self._filtered: tuple[Vec3, Vec3, float] | None = None
         self._residual: tuple[float, float] | None = None  # (average fit residual, time)
+        self._noise_key = self.key(Category.PERCEPT, "human_head_noise")
+        self._noise_sent = 1.0  # the last noise ratio published (1: clean, never sent)
 
     async def step(self) -> None:
         frames, layout = self._frames.drain(), self._layout.value
@@ -118,6 +120,27 @@ class HumanHead(Process):
         position, direction = self._smooth(pose.position.tolist(), pose.direction.tolist(), now)
         self.history.offer(now, position, direction)
         self.ctx.bus.publish(self._key, HeadPose(now, position, direction, True))
+        self._publish_noise(now)
+
+    def _noise_ratio(self) -> float:
+        """The fit residual over ``noise_ref_m`` when above it, else 1 (a clean fit)."""
+        ref: float = self.params.noise_ref_m
+        if ref <= 0.0 or self._residual is None or self._residual[0] <= ref:
+            return 1.0
+        return self._residual[0] / ref
+
+    def _publish_noise(self, now: float) -> None:
+        # Only on a change of 2% or more, and never while clean: a clean run's messages are
+        # exactly what they were before this percept existed.
+        ratio, sent = self._noise_ratio(), self._noise_sent
+        if ratio == sent or (ratio != 1.0 and abs(ratio - sent) < 0.02 * sent):
+            return
+        self._noise_sent = ratio
+        self.ctx.bus.publish(self._noise_key, Sample(now, {"ratio": ratio,
+                                                           "residual_m": self._residual_m()}))
+
+    def _residual_m(self) -> float:
+        return self._residual[0] if self._residual is not None else 0.0
 
     def _track_residual(self, rms: float, now: float) -> None:
         if not math.isfinite(rms):
@@ -210,6 +233,12 @@ class GazeMapProcessParams:
     #: machine's parts do not move; averaging their markers keeps marker noise out of the
     #: gaze focus, which is measured against them]
     scene_smoothing_s: float = 1.0
+    #: new components start wider in proportion to Human-Head's measured marker noise (its
+    #: ``noise_ratio``, the fit residual over ``noise_ref_m``), up to ``map.sigma_max``
+    #: [choice: a fixation's place is the object convolved with the focus's error; with noisy
+    #: markers the focus lands ~10 cm off the object it is on, farther than ``sigma0``, and
+    #: each look would start a component of its own; clean fits leave the spread as it is]
+    spread_with_noise: bool = True
 
 
 class GazeMapProcess(Process):
@@ -224,6 +253,7 @@ class GazeMapProcess(Process):
         self._human = self.slot(Category.PERCEPT, "human_head", HeadPose)
         self._robot = self.slot(Category.PERCEPT, "robot_head", HeadPose)
         self._frames = self.slot(Category.SENSOR, "markers", MarkerFrame)
+        self._noise = self.slot(Category.PERCEPT, "human_head_noise", Sample)
         self._key = self.key(Category.PERCEPT, "gaze_map")
         self._at_robot_steps = 0
         self._scene: list[Vec3] | None = None   # averaged part positions, 6 rows
@@ -241,6 +271,9 @@ class GazeMapProcess(Process):
         targets: Any = [*parts, robot.position] if robot is not None else (
             parts or _NO_TARGETS)
         focus = gaze_focus(human.position, human.direction, targets, self.params.focus)
+        noise = self._noise.value
+        if noise is not None and self.params.spread_with_noise:
+            self.map.spread_scale = noise.values.get("ratio", 1.0)
         # [choice] looks at the robot are eye contact, not attention to a place: they do not
         # enter the map (else Look-At-Human's "all modes weak" would never hold).
         at_robot = robot is not None and focus.target == robot_index

@@ -52,3 +52,39 @@ def test_noisy_markers_are_smoothed_more() -> None:
     # the configured noise_ref_m (gaze.toml) is well under the fit residual at 25% noise
     assert _jitter_deg(adaptive) < 0.6 * _jitter_deg(fixed), (
         _jitter_deg(adaptive), _jitter_deg(fixed), _jitter_deg(truth))
+
+
+def _noise_and_spreads(level: float, overrides: dict[str, object]) -> tuple[list[float],
+                                                                            list[float]]:
+    """The noise ratios Human-Head published, and the spread of every gaze-map component
+    when it was first seen."""
+    ratios: list[float] = []
+    first: dict[int, float] = {}
+
+    def on_noise(_key: str, msg: Message) -> None:
+        ratios.append(msg.values["ratio"])  # type: ignore[attr-defined]
+
+    def on_map(_key: str, msg: Message) -> None:
+        for i, s in zip(msg.ids.tolist(), msg.sigmas.tolist(), strict=True):  # type: ignore[attr-defined]
+            first.setdefault(i, s)
+
+    run_scenario(generate_for_seed(3, SECONDS), noise_level=level, noise_seed=11,
+                 overrides=overrides,
+                 taps={"percept/human_head_noise": on_noise, "percept/gaze_map": on_map})
+    return ratios, list(first.values())
+
+
+def test_clean_markers_report_no_noise_and_keep_the_configured_spread() -> None:
+    ratios, spreads = _noise_and_spreads(0.0, {})
+    assert ratios == []  # nothing is published while the fit is clean
+    assert spreads and set(spreads) == {0.05}  # gaze.toml's sigma0: every component starts so
+
+
+def test_noisy_markers_widen_new_gaze_map_components() -> None:
+    ratios, spreads = _noise_and_spreads(0.25, {})
+    _, fixed = _noise_and_spreads(0.25, {"gaze_map.spread_with_noise": False})
+    assert ratios and max(ratios) > 1.5  # the residual at 25% is well over noise_ref_m
+    assert set(fixed) == {0.05}
+    # components made once the noise is known start wider (up to sigma_max, 0.15)
+    assert max(spreads) > 0.075 and max(spreads) <= 0.15
+    assert np.median(spreads) > 0.05
