@@ -273,7 +273,8 @@ class GazeMapProcess(Process):
         focus = gaze_focus(human.position, human.direction, targets, self.params.focus)
         noise = self._noise.value
         if noise is not None and self.params.spread_with_noise:
-            self.map.spread_scale = noise.values.get("ratio", 1.0)
+            ratio = noise.values.get("ratio", 1.0)
+            self.map.spread_scale = ratio if math.isfinite(ratio) else 1.0
         # [choice] looks at the robot are eye contact, not attention to a place: they do not
         # enter the map (else Look-At-Human's "all modes weak" would never hold).
         at_robot = robot is not None and focus.target == robot_index
