@@ -207,13 +207,18 @@ async def test_handoff_overflow_is_counted_per_qos() -> None:
     async with transport_pair(handoff=HandoffSizes(sensor=8)) as (a, b):
         rec = Recorder()
         a.subscribe("eica/r/sensor/s", rec)
-        foreign = b.session.declare_publisher("eica/r/sensor/s")
+        # Block, not zenoh's default Drop: on a loaded machine the sender's own queue could
+        # drop some of the burst, and the count would never reach 492.
+        foreign = b.session.declare_publisher("eica/r/sensor/s",
+                                              congestion_control=zenoh.CongestionControl.BLOCK)
         await synced(a, b)
         for i in range(500):
             foreign.put(Codec().encode(sample(i)))
         # Hold the loop thread (no drain can run) until zenoh's thread has handed
         # over all 500: 8 fit in the hand-off queue, the rest must be counted.
-        block_loop_until(lambda: a.counters()["handoff_overflow"] == 492, timeout=5)
+        block_loop_until(lambda: a.counters()["handoff_overflow"] == 492, timeout=5,
+                         state=lambda: {"counters": a.counters(),
+                                        "queued": len(a._handoff.inboxes[QoS.SENSOR].items)})
         with anyio.fail_after(5):
             await rec.until(lambda items: len(items) == 8)
         assert [m.stamp for _, m in rec.items] == [float(i) for i in range(8)]

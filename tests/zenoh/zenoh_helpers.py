@@ -180,7 +180,9 @@ def two_hosts(net: int) -> Iterator[Hosts]:
             subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=10)
 
 
-PROBE_KEY = "eica/probe/sensor/sync"
+# A status key, not a sensor one: a probe still in flight when ``synced`` returns lands in
+# the hand-off's queue of its QoS class, where it would take a place of a test's own samples.
+PROBE_KEY = "eica/probe/status/sync"
 
 
 async def synced(sub_side: ZenohTransport, pub_side: ZenohTransport) -> None:
@@ -213,10 +215,12 @@ async def eventually(cond: Callable[[], bool]) -> None:
         await anyio.sleep(0.005)
 
 
-def block_loop_until(cond: Callable[[], bool], timeout: float) -> None:
-    """Hold the loop thread (so no drain runs) until zenoh's threads make ``cond`` true."""
+def block_loop_until(cond: Callable[[], bool], timeout: float,
+                     state: Callable[[], object] = lambda: None) -> None:
+    """Hold the loop thread (so no drain runs) until zenoh's threads make ``cond`` true;
+    ``state`` says what was reached instead, in the error."""
     deadline = time.monotonic() + timeout
     while not cond():
         if time.monotonic() > deadline:
-            raise TimeoutError("condition not reached while the loop was held")
+            raise TimeoutError(f"condition not reached while the loop was held: {state()}")
         time.sleep(0.001)

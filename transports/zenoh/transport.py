@@ -83,6 +83,8 @@ class _Subscription:
         # loop thread wants (1.0 -> 0.6 us per sample here, measured in-process).
 
         def on_sample(sample: zenoh.Sample) -> None:
+            if self.closed:  # in flight past the undeclaration: it would only take a place
+                return
             if track:
                 att = sample.attachment
                 if att is not None:
