@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from typing import Any
 
 import anyio
 import msgpack
@@ -203,15 +204,23 @@ async def test_a_failing_handler_is_counted_and_does_not_stall_delivery() -> Non
         assert a.counters()["handler_errors"] == 1
 
 
+async def _foreign_sensor(a: ZenohTransport, b: ZenohTransport, rec: Recorder,
+                          **qos: Any) -> zenoh.Publisher:
+    """``rec`` subscribed on ``a`` to ``eica/r/sensor/s``, and a raw zenoh publisher of ``b``
+    on that key (``qos``: its options), once the subscription is routed to ``b``."""
+    a.subscribe("eica/r/sensor/s", rec)
+    foreign = b.session.declare_publisher("eica/r/sensor/s", **qos)
+    await synced(a, b)
+    return foreign
+
+
 async def test_handoff_overflow_is_counted_per_qos() -> None:
     async with transport_pair(handoff=HandoffSizes(sensor=8)) as (a, b):
         rec = Recorder()
-        a.subscribe("eica/r/sensor/s", rec)
         # Block, not zenoh's default Drop: on a loaded machine the sender's own queue could
         # drop some of the burst, and the count would never reach 492.
-        foreign = b.session.declare_publisher("eica/r/sensor/s",
-                                              congestion_control=zenoh.CongestionControl.BLOCK)
-        await synced(a, b)
+        foreign = await _foreign_sensor(a, b, rec,
+                                        congestion_control=zenoh.CongestionControl.BLOCK)
         for i in range(500):
             foreign.put(Codec().encode(sample(i)))
         # Hold the loop thread (no drain can run) until zenoh's thread has handed
@@ -230,9 +239,7 @@ async def test_handoff_overflow_is_counted_per_qos() -> None:
 async def test_sequence_gaps_are_counted_as_dropped() -> None:
     async with transport_pair() as (a, b):
         rec = Recorder()
-        a.subscribe("eica/r/sensor/s", rec)
-        foreign = b.session.declare_publisher("eica/r/sensor/s")
-        await synced(a, b)
+        foreign = await _foreign_sensor(a, b, rec)
         sender = b"\x01" * 8
         for seq in (1, 2, 5, 6, 10):  # 3, 4 and 7..9 never sent: 5 lost
             foreign.put(Codec().encode(sample(seq)), attachment=sender + seq.to_bytes(8, "little"))
@@ -247,9 +254,7 @@ async def test_sequence_gaps_are_counted_as_dropped() -> None:
 async def test_sequence_tracking_survives_restarts_and_ignores_foreign_attachments() -> None:
     async with transport_pair() as (a, b):
         rec = Recorder()
-        a.subscribe("eica/r/sensor/s", rec)
-        foreign = b.session.declare_publisher("eica/r/sensor/s")
-        await synced(a, b)
+        foreign = await _foreign_sensor(a, b, rec)
         sender = b"\x02" * 8
         # 1..3, the sender restarts at 1, then skips 3: one lost; a 15-byte attachment
         # is not ours and counts for nothing.

@@ -159,39 +159,39 @@ class _Watch:
         self.rechecks = 0  # liveliness queries after a "gone" that have ended
         self.zsub: Any = None
 
-    def callback(self) -> Callable[[zenoh.Sample], None]:
+    def _hand_over(self) -> Callable[[str, bool], None]:
+        """Queue ``(key, alive)`` for the loop (zenoh's threads: count, append, maybe wake)."""
         inbox = self.owner._handoff.presence
         items, cap, handoff = inbox.items, inbox.capacity, inbox.handoff
-        put = zenoh.SampleKind.PUT
 
-        def on_liveliness(sample: zenoh.Sample) -> None:
+        def hand_over(key: str, alive: bool) -> None:
             if len(items) >= cap:
                 self.overflow += 1
                 handoff.dirty = True
                 return
-            items.append((self, str(sample.key_expr), sample.kind == put))
+            items.append((self, key, alive))
             if not handoff.pending:
                 handoff.wake()
+
+        return hand_over
+
+    def callback(self) -> Callable[[zenoh.Sample], None]:
+        hand_over, put = self._hand_over(), zenoh.SampleKind.PUT
+
+        def on_liveliness(sample: zenoh.Sample) -> None:
+            hand_over(str(sample.key_expr), sample.kind == put)
 
         return on_liveliness
 
     def reply_handler(self) -> zenoh.handlers.Callback[zenoh.Reply]:
         """Replies to a liveliness query, handed over like the subscriber's samples; the
         query's end is counted (``rechecks``)."""
-        inbox = self.owner._handoff.presence
-        items, cap, handoff = inbox.items, inbox.capacity, inbox.handoff
+        hand_over = self._hand_over()
 
         def on_reply(reply: zenoh.Reply) -> None:
             sample = reply.ok
-            if sample is None:
-                return
-            if len(items) >= cap:
-                self.overflow += 1
-                handoff.dirty = True
-                return
-            items.append((self, str(sample.key_expr), True))
-            if not handoff.pending:
-                handoff.wake()
+            if sample is not None:
+                hand_over(str(sample.key_expr), True)
 
         def on_done() -> None:
             self.rechecks += 1
