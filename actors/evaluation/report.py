@@ -150,8 +150,10 @@ def _differences(r: dict[str, Any], cfg: EvaluationConfig) -> str:
         claim = ("grows more slowly than the input error at every level"
                  if f["slower_at_every_level"] else
                  "does NOT grow more slowly than the input error at every level")
-        rej = (f", rejection below {100 * cfg.goals.rejection_below:g}%: {f['rejection']:.3f} "
-               "of the input error reaches it" if "rejection" in f else "")
+        rej = (f", rejection below {100 * cfg.goals.rejection_below:g}%: "
+               f"{f['rejection_slope']:.3f} ± {f['rejection_slope_se']:.3f} of the input error "
+               f"reaches it (slope; largest single level {f['rejection']:.3f})"
+               if "rejection" in f else "")
         lines.append(f"- **noise, {LABELS[b]}**: the error {claim} (worst "
                      f"{f['worst_ratio']:.2f} of the input error, at "
                      f"{100 * f['worst_level']:g}%; over the sweep {f['growth']:.3f}{rej}); "

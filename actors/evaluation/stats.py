@@ -15,6 +15,7 @@ Definitions (documented in the report):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -112,6 +113,26 @@ def rejection(levels: npt.ArrayLike, errors: npt.ArrayLike, below: float) -> flo
     if not sel.any():
         raise EvaluationError(f"no noise level in (0, {below}]")
     return float(np.max(np.abs(er[sel] - er[0]) / lv[sel]))
+
+
+def rejection_slope(levels: npt.ArrayLike, errors: npt.ArrayLike, below: float
+                    ) -> tuple[float, float]:
+    """|slope| of the least-squares line of the behaviour error against the input error over
+    the levels in [0, `below`], and its standard error: the share of the input error that
+    reaches the behaviour error, from every level at once. (`rejection`, the largest single
+    level's ratio, divides that level's run-to-run scatter by the level: at 5% the scatter of
+    a mean over six runs alone gives ratios of a few tenths.)"""
+    lv = np.asarray(levels, dtype=np.float64)
+    er = np.asarray(errors, dtype=np.float64)
+    sel = (lv >= 0.0) & (lv <= below + 1e-12)
+    x, y = lv[sel], er[sel]
+    if x.size < 3 or not (x > 0).any():
+        raise EvaluationError(f"the rejection slope needs 3 levels in [0, {below}], some noisy")
+    a = np.stack([np.ones_like(x), x], axis=1)
+    coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+    resid = y - a @ coef
+    var = float(resid @ resid) / (x.size - 2) * np.linalg.inv(a.T @ a)[1, 1]
+    return abs(float(coef[1])), math.sqrt(var)
 
 
 def worst_ratio(levels: npt.ArrayLike, errors: npt.ArrayLike) -> tuple[float, float]:

@@ -20,6 +20,7 @@ from actors.evaluation.stats import (
     growth_ratio,
     inverse_snr,
     rejection,
+    rejection_slope,
     summarize,
     table1,
     worst_ratio,
@@ -66,6 +67,11 @@ DEFINITIONS = {
                    "ratio): equal to the error level as a fraction",
     "rejection": "max over levels in (0, goals.rejection_below] of |error(level) - error(0)| / "
                  "level: the share of the input error that reaches the behaviour error",
+    "rejection_slope": "|slope| of the least-squares line of error(level) against the level "
+                       "over the levels in [0, goals.rejection_below], with its standard "
+                       "error (rejection_slope_se): the same share from every level at once; "
+                       "the rejection goal is judged on it (the single-level ratio at 5% is "
+                       "mostly the runs' scatter divided by 0.05)",
     "growth": "|error(max level) - error(0)| / max level: below 1, the behaviour error grew "
               "more slowly than the input error over the whole sweep",
     "worst_ratio": "max over noisy levels of |error(level) - error(0)| / level: below 1, it "
@@ -138,6 +144,8 @@ def _findings(noise: dict[str, Any], cfg: EvaluationConfig) -> dict[str, Any]:
                                  "worst_level": at, "slower_at_every_level": worst < 1.0}
         if any(0 < x <= cfg.goals.rejection_below + 1e-12 for x in lv):
             entry["rejection"] = rejection(lv, err, cfg.goals.rejection_below)
+            slope, se = rejection_slope(lv, err, cfg.goals.rejection_below)
+            entry["rejection_slope"], entry["rejection_slope_se"] = slope, se
         found[b] = entry
     return found
 
@@ -210,8 +218,10 @@ def _goals(out: dict[str, Any], cfg: EvaluationConfig) -> list[dict[str, Any]]:
         if "rejection" in f:
             goals.append(_goal(
                 f"noise: {b} rejection below {100 * g.rejection_below:g}% (under "
-                f"{g.rejection_tolerance:g} of the input error)", f"{f['rejection']:.3f}",
-                f["rejection"] < g.rejection_tolerance))
+                f"{g.rejection_tolerance:g} of the input error)",
+                f"slope {f['rejection_slope']:.3f} ± {f['rejection_slope_se']:.3f} (largest "
+                f"single level {f['rejection']:.3f})",
+                f["rejection_slope"] < g.rejection_tolerance))
     for b, fit in out["fits"].items():
         goals.append(_goal(f"noise: quadratic fit of the {b} error better than linear "
                            "(adjusted R^2)",

@@ -87,6 +87,10 @@ def test_noise_means_per_level_and_exact_quadratic_fits(
     assert found["worst_level"] == 1.0
     # rejection: max over levels <= 0.25 of (8x + 4x^2) / 30 / x = (8 + 4 * 0.25) / 30
     assert found["rejection"] == pytest.approx(9.0 / 30.0)
+    # the line through levels 0 .. 0.25 (evenly spaced, mean m = 0.125): the slope of x^2 on
+    # x is 2m, so |slope| = (8 + 4 * 2m) / 30, the same figure; a parabola is not a line
+    assert found["rejection_slope"] == pytest.approx(9.0 / 30.0)
+    assert 0.0 < found["rejection_slope_se"] < 0.01
 
 
 def test_goals_and_calibration_are_reported(written: tuple[Path, dict[str, object]]) -> None:

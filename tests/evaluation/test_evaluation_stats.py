@@ -12,6 +12,7 @@ from actors.evaluation import (
     growth_ratio,
     inverse_snr,
     rejection,
+    rejection_slope,
     summarize,
     table1,
     worst_ratio,
@@ -91,6 +92,20 @@ def test_rejection_and_growth_on_a_constructed_sweep() -> None:
     assert growth_ratio(levels, errors) == pytest.approx(0.40)
     with pytest.raises(EvaluationError):
         rejection(levels[1:], errors[1:], 0.25)  # no noise-free level first
+
+
+def test_rejection_slope_uses_every_level_and_says_how_sure_it_is() -> None:
+    levels = np.array([0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.5])
+    line = 0.05 + 0.2 * levels
+    slope, se = rejection_slope(levels, line, 0.25)
+    assert slope == pytest.approx(0.2) and se == pytest.approx(0.0, abs=1e-12)
+    # one noisy level: the single-level ratio is mostly that level's scatter, the slope is not
+    scatter = line + np.array([0.0, 0.02, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert rejection(levels, scatter, 0.25) == pytest.approx(0.6)  # (0.01 + 0.02) / 0.05
+    slope, se = rejection_slope(levels, scatter, 0.25)
+    assert abs(slope - 0.2) < 0.1 and se > 0.0
+    with pytest.raises(EvaluationError):
+        rejection_slope(levels[:2], line[:2], 0.25)  # two levels make no line with a scatter
 
 
 def test_worst_ratio_finds_the_level_where_the_behaviour_moved_most() -> None:
