@@ -28,12 +28,12 @@ from pathlib import Path
 from typing import IO, Any, NamedTuple
 
 import numpy as np
-from mcap.writer import CompressionType, Writer
 
 from .clock import Clock
 from .codec import Codec
 from .errors import CodecError, EicaError
 from .mcap_scan import MAGIC, Scan, scan
+from .mcap_write import ChunkedWriter
 from .messages import Message
 from .topics import intersects
 from .transport import Subscription, Transport
@@ -42,6 +42,8 @@ PROFILE = "eica"
 METADATA = "eica"
 ENCODING = "msgpack"
 JSON_PREFIX = "json/"
+# zstd level 1: half the compression time of level 3 (the mcap package's) for 2% more bytes
+ZSTD_LEVEL = 1
 
 
 class RecordingError(EicaError):
@@ -78,31 +80,41 @@ class Tap:
         self.origin = 0.0 if clock.zero_based else clock.now()
         self.count = 0
         self.failed = 0
-        self._pending: list[tuple[str, int, Message]] = []
+        self._now = clock.now
+        # (key, clock time, message): the time made nanoseconds in the burst, not here
+        self._pending: list[tuple[str, float, Message]] = []
         self._sub: Subscription | None = transport.subscribe(keyexpr, self._on_message)
 
     def _on_message(self, key: str, msg: Message) -> None:
         if key in self.skip:
             return
         pending = self._pending
-        pending.append((key, round((self.clock.now() - self.origin) * 1e9), msg))
+        pending.append((key, self._now(), msg))
         if len(pending) >= self.batch:
             self.flush()
 
     def flush(self) -> None:
         """Encode and keep what has arrived so far."""
         pending, self._pending = self._pending, []
-        encode, keep = self.codec.encode, self.keep
-        for key, t_ns, msg in pending:
+        if not pending:
+            return
+        encode, origin, seq = self.codec.encode, self.origin, self.count
+        entries: list[Entry] = []
+        kept: list[Message] = []
+        for key, now, msg in pending:
             try:
                 data = encode(msg)
             except CodecError:
                 self.failed += 1
                 continue
-            keep(Entry(key, t_ns, self.count, data), msg)
-            self.count += 1
+            entries.append(Entry(key, round((now - origin) * 1e9), seq, data))
+            kept.append(msg)
+            seq += 1
+        self.count = seq
+        self.keep(entries, kept)
 
-    def keep(self, entry: Entry, msg: Message) -> None:
+    def keep(self, entries: list[Entry], msgs: list[Message]) -> None:
+        """A burst of entries in publish order, and the messages they encode."""
         raise NotImplementedError
 
     def close(self) -> None:
@@ -122,12 +134,12 @@ class Collector(Tap):
         self.entries: list[Entry] = []
         super().__init__(transport, clock, codec, keyexpr, batch, skip)
 
-    def keep(self, entry: Entry, msg: Message) -> None:
-        self.entries.append(entry)
+    def keep(self, entries: list[Entry], msgs: list[Message]) -> None:
+        self.entries += entries
 
 
 class Recorder(Tap):
-    """A tap that writes an MCAP file.
+    """A tap that writes an MCAP file (through ``mcap_write.ChunkedWriter``).
 
     ``json_topics``: key expressions whose messages are also written as JSON
     (``json/<key>``, schemaless) for viewers that cannot decode msgpack.
@@ -140,21 +152,23 @@ class Recorder(Tap):
         self.json_topics = tuple(json_topics)
         self._json: dict[str, int | None] = {}
         self._file: IO[bytes] = self.path.open("wb")
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        self._writer = ChunkedWriter(self._file, level=ZSTD_LEVEL)
         self._writer.start(profile=PROFILE, library=f"eica-async {_version()}")
         origin = {} if clock.zero_based else {"time_origin": repr(clock.now())}
         self._writer.add_metadata(METADATA, {**base_metadata(), **origin, **(metadata or {})})
         self._channels: dict[str, int] = {}
         super().__init__(transport, clock, codec, keyexpr)
 
-    def keep(self, entry: Entry, msg: Message) -> None:
-        channel = self._channels.get(entry.key)
-        if channel is None:
-            channel = self._writer.register_channel(entry.key, ENCODING, 0)
-            self._channels[entry.key] = channel
-        self._writer.add_message(channel, entry.t_ns, entry.data, entry.t_ns, sequence=entry.seq)
+    def keep(self, entries: list[Entry], msgs: list[Message]) -> None:
+        channels, add = self._channels, self._writer.add_message
+        for key, t_ns, seq, data in entries:
+            channel = channels.get(key)
+            if channel is None:
+                channel = channels[key] = self._writer.register_channel(key, ENCODING, 0)
+            add(channel, t_ns, data, t_ns, seq)
         if self.json_topics:
-            self._keep_json(entry, msg)
+            for entry, msg in zip(entries, msgs, strict=True):
+                self._keep_json(entry, msg)
 
     def _keep_json(self, entry: Entry, msg: Message) -> None:
         if entry.key not in self._json:
@@ -164,7 +178,7 @@ class Recorder(Tap):
         channel = self._json[entry.key]
         if channel is not None:
             data = json.dumps(to_json(msg), separators=(",", ":"), allow_nan=False).encode()
-            self._writer.add_message(channel, entry.t_ns, data, entry.t_ns, sequence=entry.seq)
+            self._writer.add_message(channel, entry.t_ns, data, entry.t_ns, entry.seq)
 
     def close(self, metadata: dict[str, str] | None = None) -> None:
         if self._sub is None:
@@ -172,7 +186,7 @@ class Recorder(Tap):
         super().close()
         if metadata:
             self._writer.add_metadata(METADATA + ".end", metadata)
-        self._writer.finish()  # type: ignore[no-untyped-call]
+        self._writer.finish()
         self._file.close()
 
 
