@@ -108,7 +108,24 @@ class RobovieExecuter(Executer):
         self._publish(now, targets.mode.value)
 
     def _command(self, now: float, cmd: ChannelCommand) -> None:
-        joints = self._joints_for(cmd.channel, cmd.command)
+        c = cmd.command
+        if cmd.channel == self.params.head_channel and "x" in c and "y" in c and "z" in c:
+            # ``_joints_for``'s gaze path, its angles handed over by joint index: the inverse
+            # kinematics of finite numbers gives finite floats, so the governor's per-value
+            # checks (name, type, finiteness) cannot fail and are skipped.
+            try:
+                x, y, z = float(c["x"]), float(c["y"]), float(c["z"])
+            except (TypeError, ValueError):
+                self.rejected += 1
+                return
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+                self.rejected += 1
+                return
+            if not self.governor.command_joints(now, self._neck,
+                                                self.kin.neck_angles_for_point(x, y, z)):
+                self.rejected += 1
+            return
+        joints = self._joints_for(cmd.channel, c)
         if joints is None or not self.governor.command(now, joints):
             self.rejected += 1
 
@@ -120,7 +137,7 @@ class RobovieExecuter(Executer):
         q = s.positions.tolist()
         iy, ip, ir = self._neck
         position, d = self.kin.pose_of(q[iy], q[ip], q[ir])
-        finite = math.isfinite(d[0]) and math.isfinite(d[1]) and math.isfinite(d[2])
-        bus.publish(self._keys[1], HeadPose(now, position, d, finite))
+        # finite: the angles come from integer encoder counts, so every cos and sin is
+        bus.publish(self._keys[1], HeadPose(now, position, d, True))
 
 

@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,14 +53,16 @@ class StopMode(enum.Enum):
     TORQUE_OFF = "torque_off"
 
 
-@dataclass(frozen=True, slots=True)
-class JointState:
+class JointState(NamedTuple):
+    """One cycle's measured state (an immutable record built every cycle: a NamedTuple is
+    cheaper to build than a frozen dataclass)."""
+
     t: float
     names: tuple[str, ...]
     positions: np.ndarray  # (n,) rad, last known
     velocities: np.ndarray  # (n,) rad/s, last known
     fresh: np.ndarray  # (n,) bool: read this cycle
-    hardware_error: np.ndarray  # (n,) int: latched Hardware Error Status bits (0 = none)
+    hardware_error: np.ndarray  # (n,) int, read-only: latched Hardware Error Status (0: none)
     torque_on: bool
     events: tuple[BusEvent, ...]  # faults detected this cycle
 
@@ -127,6 +131,11 @@ class SimulatedBusBackend(ExecuterBackend):
         self._vel_scale = RAD_S_PER_VELOCITY_UNIT * self._dir
         lims = np.array([j.raw_limits for j in model.joints])
         self._raw_lo, self._raw_hi = lims[:, 0], lims[:, 1]
+        # ``to_raw``'s constants as plain numbers, per joint, for ``_raw_of``
+        self._raw_consts = (self._zero.tolist(), self._dir.tolist(), self._raw_lo.tolist(),
+                            self._raw_hi.tolist())
+        self._last_q: tuple[float, ...] = (math.nan,) * len(model.joints)
+        self._last_raw: list[int] = [0] * len(model.joints)
         self._torque = False
         self._cycles = 0
         self._overruns = 0
@@ -138,6 +147,31 @@ class SimulatedBusBackend(ExecuterBackend):
         raw = np.rint(self._zero + self._dir * (np.asarray(positions) / RAD_PER_COUNT))
         out: np.ndarray = np.minimum(np.maximum(raw, self._raw_lo), self._raw_hi).astype(np.int32)
         return out
+
+    def _raw_of(self, q: tuple[float, ...]) -> list[int]:
+        """``to_raw`` of the governor's positions (finite, within limits), as plain ints: per
+        joint the same IEEE operations in the same order (``q / RAD_PER_COUNT``, times the
+        direction, plus the zero, rounded half to even as ``np.rint``, clamped as
+        ``np.minimum(np.maximum(·))``). A joint whose position is unchanged keeps its count:
+        most joints hold still most of the time."""
+        last_q, last_raw = self._last_q, self._last_raw
+        if q == last_q:
+            return last_raw
+        raw: list[int] = []
+        put = raw.append
+        for x, lx, lr, zero, d, lo, hi in zip(q, last_q, last_raw, *self._raw_consts,
+                                               strict=True):
+            if x == lx:
+                put(lr)
+                continue
+            r = (zero + d * (x / RAD_PER_COUNT)).__round__()
+            if r < lo:
+                r = lo
+            if r > hi:
+                r = hi
+            put(r)
+        self._last_q, self._last_raw = q, raw
+        return raw
 
     def from_raw(self, raw: np.ndarray) -> np.ndarray:
         out: np.ndarray = (raw - self._zero) * self._dir_rad
@@ -162,7 +196,7 @@ class SimulatedBusBackend(ExecuterBackend):
             if self._torque:
                 self._torque_all(False, now)
             return
-        self.master.write_goals(self.to_raw(targets.positions), targets.write_mask, now)
+        self.master.write_goals(self._raw_of(targets.q), targets.write_mask, now)
         if not self._torque:
             self._torque_all(True, self.master.t)
 
@@ -170,16 +204,9 @@ class SimulatedBusBackend(ExecuterBackend):
         rep = self.master.read_state(now)
         self._cycles += 1
         self._overruns += rep.overrun
-        state = JointState(
-            t=rep.t_end,
-            names=self.names,
-            positions=self.from_raw(rep.present_raw),
-            velocities=rep.velocity_raw * self._vel_scale,
-            fresh=rep.fresh,
-            hardware_error=self.master.hardware_errors(),
-            torque_on=self._torque,
-            events=rep.events,
-        )
+        state = JointState(rep.t_end, self.names, (rep.present_raw - self._zero) * self._dir_rad,
+                           rep.velocity_raw * self._vel_scale, rep.fresh,
+                           self.master.hardware_errors(), self._torque, rep.events)
         self._last = state
         return state
 

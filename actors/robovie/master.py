@@ -134,6 +134,7 @@ class BusMaster:
         self.blocked = np.zeros(n, dtype=bool)  # changed only through _set_blocked
         self._blocked_any = False
         self._hw = np.zeros(n, dtype=np.int64)
+        self._hw_out: np.ndarray | None = None  # a read-only copy of _hw, until it changes
         self._temp: list[int | None] = [None] * n
         self._responding = np.zeros(n, dtype=bool)
         self._missed = np.zeros(n, dtype=np.int64)
@@ -180,8 +181,10 @@ class BusMaster:
             self.write_goals(goals_raw, mask, t0)
         return self.read_state(self.t, t_start=t0)
 
-    def write_goals(self, goals_raw: np.ndarray, mask: np.ndarray | None, now: float) -> None:
-        """Sync write Goal Position to the masked servos that are not blocked."""
+    def write_goals(self, goals_raw: np.ndarray | list[int], mask: np.ndarray | None,
+                    now: float) -> None:
+        """Sync write Goal Position to the masked servos that are not blocked (``goals_raw``:
+        an array, or a list of ints)."""
         if mask is not None and mask.tobytes() == self._true_bytes:
             mask = None
         if mask is None and not self._blocked_any:
@@ -195,14 +198,14 @@ class BusMaster:
                 ok = None
         t0 = now if now > self.t else self.t
         self.link.clear_rx()
-        gl: list[int] = goals_raw.tolist()
+        gl: list[int] = goals_raw if isinstance(goals_raw, list) else goals_raw.tolist()
         if ok is None:
             vals = self._sw_ids
             vals[1::2] = gl
             try:
                 recs = self._sw_pack(*vals)
             except struct.error:  # not int32 values: cast as numpy casts into an int32 field
-                gl = goals_raw.astype(np.int32).tolist()
+                gl = np.asarray(goals_raw).astype(np.int32).tolist()
                 vals[1::2] = gl
                 recs = self._sw_pack(*vals)
             if _HDR3 in recs:  # needs byte stuffing (the fixed head cannot take part in it)
@@ -359,6 +362,7 @@ class BusMaster:
         temp = self.read(sid, int(Addr.PRESENT_TEMPERATURE), 1, self.t)
         self._set_blocked(i, True)
         self._hw[i] = bits[0] if bits else -1
+        self._hw_out = None
         self._temp[i] = temp[0] if temp else None
         names = "|".join(str(b.name).lower() for b in HwError if bits and bits[0] & b) or "unknown"
         self._event(i, self.t, Detected.HARDWARE_ERROR, f"{names}, {self._temp[i]} °C")
@@ -418,6 +422,7 @@ class BusMaster:
         i = self._pos[sid]
         self._set_blocked(i, False)
         self._hw[i] = 0
+        self._hw_out = None
         return True
 
     def sync_write(self, address: int, length: int, items: Sequence[tuple[int, bytes]],
@@ -448,8 +453,15 @@ class BusMaster:
     # -- health ----------------------------------------------------------------------------
 
     def hardware_errors(self) -> np.ndarray:
-        """(n,) latched Hardware Error Status per servo (−1: alert seen, bits unreadable)."""
-        return self._hw.copy()
+        """(n,) latched Hardware Error Status per servo (−1: alert seen, bits unreadable).
+
+        Read-only; the same array until an error is latched or cleared (it is read every
+        cycle and seldom changes)."""
+        out = self._hw_out
+        if out is None:
+            out = self._hw_out = self._hw.copy()
+            out.flags.writeable = False
+        return out
 
     def health(self) -> tuple[ServoHealth, ...]:
         return tuple(

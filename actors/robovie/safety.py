@@ -45,9 +45,9 @@ from __future__ import annotations
 
 import enum
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -88,19 +88,33 @@ class MeasuredState(Protocol):
     def hardware_error(self) -> np.ndarray: ...
 
 
-@dataclass(frozen=True, slots=True)
-class Targets:
+class Targets(NamedTuple):
+    """One step's output. An immutable record built every bus cycle: a NamedTuple of plain
+    tuples is several times cheaper to build than a frozen dataclass of two new arrays, and
+    the backend converts the plain floats itself; ``positions`` and ``velocities`` give
+    them as arrays."""
+
     t: float
     names: tuple[str, ...]
-    positions: np.ndarray  # (n,) rad, within limits
-    velocities: np.ndarray  # (n,) rad/s
-    write_mask: np.ndarray  # (n,) bool: joints whose goal may be written
+    q: tuple[float, ...]  # (n,) rad, within limits
+    v: tuple[float, ...]  # (n,) rad/s
+    write_mask: np.ndarray  # (n,) bool, read-only: joints whose goal may be written
     torque_on: bool
     mode: Mode
     restarted: tuple[str, ...] = ()
 
+    @property
+    def positions(self) -> np.ndarray:
+        """(n,) rad, within limits."""
+        return np.array(self.q)
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(n,) rad/s."""
+        return np.array(self.v)
+
     def as_dict(self) -> dict[str, float]:
-        return {n: float(q) for n, q in zip(self.names, self.positions, strict=True)}
+        return dict(zip(self.names, self.q, strict=True))
 
 
 @dataclass(slots=True)
@@ -157,6 +171,7 @@ class SafetyGovernor:
         self._any_faulted = False
         self._write_mask = np.ones(n, dtype=bool)
         self._write_mask.flags.writeable = False
+        self._clean_hw: np.ndarray | None = None  # see ``step``
         self._watchdog_tripped = True  # nothing commanded yet: hold
         self._restarted: list[str] = []
         self._restart_q = list(self._q)
@@ -172,6 +187,23 @@ class SafetyGovernor:
         integrated = self._integrated
         for i, v in vals.items():
             integrated[i] = v
+        self._fresh(now)
+        return True
+
+    def command_joints(self, now: float, indices: Sequence[int], values: Sequence[float]) -> bool:
+        """``command`` for targets that are finite floats already, by joint index (the
+        executer's inverse kinematics gives such): the same clamping, counting and effect,
+        without looking names up or checking each value's type. True if accepted."""
+        if self._estop or self._lost:
+            self._reject(Reject.LATCHED)
+            return False
+        lo, hi, integrated = self._lo, self._hi, self._integrated
+        clamped = 0
+        for i, x in zip(indices, values, strict=True):
+            c = min(max(x, lo[i]), hi[i])
+            clamped += c != x
+            integrated[i] = c
+        self.stats.clamped += clamped
         self._fresh(now)
         return True
 
@@ -291,33 +323,31 @@ class SafetyGovernor:
             self.command(now, integrated)
         if reflex is not None:
             self.reflex(now, reflex, reflex_hold_s)
-        if measured is not None:
+        # The backend hands out one read-only error array for as long as no error changes:
+        # the same object as last time, seen all zero then, needs no second look.
+        if measured is not None and (measured.hardware_error is not self._clean_hw
+                                     or self._any_faulted):
             self._track_faults(measured)
-        self._check_watchdog(now)
-        dt = now - self._t if self._t is not None else 0.0
-        if self._t is None:
+        if not self._watchdog_tripped and now - self._last_fresh > self.watchdog_s:
+            self._trip_watchdog()
+        t = self._t
+        if t is None:
             self._t = now
-        elif dt >= MIN_DT_S:
-            self._advance(self._desired(now), dt)
+        elif now - t >= MIN_DT_S:
+            self._advance(self._desired(now) if self._any_reflex else self._integrated, now - t)
             self._t = now
-        restarted = tuple(self._restarted)
-        if restarted:
+        restarted: tuple[str, ...] = ()
+        if self._restarted:
+            restarted = tuple(self._restarted)
             # A restarted joint shows exactly where it restarted, at rest, for this step.
             for name in restarted:
                 i = self._index[name]
                 self._q[i] = self._restart_q[i]
                 self._v[i] = 0.0
             self._restarted = []
-        return Targets(
-            t=now,
-            names=self.names,
-            positions=np.array(self._q),
-            velocities=np.array(self._v),
-            write_mask=self._write_mask,
-            torque_on=not (self._estop and self.estop_mode is EstopMode.TORQUE_OFF),
-            mode=self.mode,
-            restarted=restarted,
-        )
+        return Targets(now, self.names, tuple(self._q), tuple(self._v), self._write_mask,
+                       not (self._estop and self.estop_mode is EstopMode.TORQUE_OFF),
+                       self.mode, restarted)
 
     @property
     def mode(self) -> Mode:
@@ -330,17 +360,20 @@ class SafetyGovernor:
             return Mode.HOLD_WATCHDOG
         return Mode.TRACKING
 
-    def _check_watchdog(self, now: float) -> None:
-        if not self._watchdog_tripped and now - self._last_fresh > self.watchdog_s:
-            self._watchdog_tripped = True
-            self.stats.watchdog_trips += 1
-            self._drop_targets()
+    def _trip_watchdog(self) -> None:
+        self._watchdog_tripped = True
+        self.stats.watchdog_trips += 1
+        self._drop_targets()
 
     def _track_faults(self, measured: MeasuredState) -> None:
         hw = measured.hardware_error
         if not self._any_faulted and isinstance(hw, np.ndarray) and hw.shape == (self._n,) \
                 and not hw.any():
-            return  # the usual case: no servo reports an error, none did before
+            # the usual case: no servo reports an error, none did before; an array that
+            # cannot change is remembered, so that the same one is not looked at again
+            self._clean_hw = None if hw.flags.writeable else hw
+            return
+        self._clean_hw = None
         err = (np.asarray(hw) != 0).tolist()
         pos = np.asarray(measured.positions, dtype=float).tolist()
         for i in range(self._n):

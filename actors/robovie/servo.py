@@ -28,8 +28,10 @@ causes no motion.
 from __future__ import annotations
 
 import enum
+import math
+import operator
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,6 +137,12 @@ class ServoBank:
         self._ints_le = struct.Struct(f"<{n}i")
         self._dt = -1.0
         self._dirty = True
+        # servo index -> its goal register while it sits still there; the others (see
+        # ``step_n``)
+        self._rest: dict[int, int] = {}
+        self._active: list[int] = list(range(n))
+        self._rest_get: Callable[[tuple[int, ...]], tuple[int, ...]] | None = None
+        self._rest_goals: tuple[int, ...] = ()
         self._no_errors = bytes(n)
         self._records4 = struct.Struct("<" + "xi" * n)  # a sync write body of 4-byte fields
         for i, p in enumerate(params):
@@ -175,23 +183,40 @@ class ServoBank:
         floats do exactly the IEEE operations numpy did (same order, no fused operations), so
         the trajectories are bit-identical to the vectorised form; for 11 servos this is
         cheaper, above all with cold caches.
+
+        A servo exactly at its (clamped) goal stays there: every step gives v = 0·k = 0
+        (inside ±vmax) and p + 0·dt = p (p is never −0.0: it starts from an integer, and a
+        sum rounds to −0.0 only when both terms are −0.0), so its present registers read
+        (0, round(p)). Such a servo is written once and then left alone until its goal
+        register changes or the table is written otherwise (``_dirty``): most servos (the
+        arms, in the gaze controller) sit still most of the time. The present registers
+        are the bank's own (read-only on the bus), so what they hold stays right.
         """
         if n <= 0:
             return
         if self._dirty or dt != self._dt:
             self._refresh(dt)
         goals = self._goals.unpack_from(self.buf)
-        buf, put, vu = self.buf, _VEL_POS.pack_into, _VEL_UNITS
-        moved: list[float] = []
-        keep = moved.append
-        lo_, hi_, k_, vmin_, vmax_, at_ = self._consts
-        for g, p, lo, hi, k, vmin, vmax, at in zip(goals, self._pos, lo_, hi_, k_, vmin_,
-                                                   vmax_, at_, strict=True):
+        if self._rest_get is not None and self._rest_get(goals) != self._rest_goals:
+            self._wake(goals)
+        buf, put, vu, pos = self.buf, _VEL_POS.pack_into, _VEL_UNITS, self._pos
+        lo_, hi_, k_, vmin_, vmax_, at_, still_ = self._consts
+        settled: list[int] = []
+        for i in self._active:
+            g = goals[i]
+            p = pos[i]
             # max then min, as np.minimum(np.maximum(g, lo), hi) (also when lo > hi)
+            lo = lo_[i]
             if g < lo:
                 g = lo
+            hi = hi_[i]
             if g > hi:
                 g = hi
+            if g == p and still_[i]:
+                put(buf, at_[i], 0, p.__round__())
+                settled.append(i)
+                continue
+            k, vmin, vmax = k_[i], vmin_[i], vmax_[i]
             for _ in range(n):  # n = 1 in the bus cycle
                 v = (g - p) * k
                 if v < vmin:
@@ -199,10 +224,33 @@ class ServoBank:
                 if v > vmax:
                     v = vmax
                 p += v * dt
-            keep(p)
+            pos[i] = p
             # float.__round__ is round() (half-even, as np.rint) minus the builtin's lookup
-            put(buf, at, (v * vu).__round__(), p.__round__())
-        self._pos = moved
+            put(buf, at_[i], (v * vu).__round__(), p.__round__())
+        if settled:
+            self._settle(settled, goals)
+
+    def _settle(self, idle: list[int], goals: tuple[int, ...]) -> None:
+        """Servos ``idle`` sit still at their goal registers' present values."""
+        rest = self._rest
+        for i in idle:
+            rest[i] = goals[i]
+        self._active = [i for i in self._active if i not in rest]
+        self._arm_rest()
+
+    def _wake(self, goals: tuple[int, ...]) -> None:
+        """Resting servos whose goal register changed move again."""
+        rest = self._rest
+        for i in [i for i, g in rest.items() if goals[i] != g]:
+            del rest[i]
+        self._active = [i for i in range(self._n) if i not in rest]
+        self._arm_rest()
+
+    def _arm_rest(self) -> None:
+        idx = sorted(self._rest)
+        # each index twice: an itemgetter of one index gives the bare item, not a tuple
+        self._rest_get = operator.itemgetter(*idx, *idx) if idx else None
+        self._rest_goals = tuple(self._rest[i] for i in idx) * 2
 
     @property
     def motor_positions(self) -> tuple[float, ...]:
@@ -220,10 +268,18 @@ class ServoBank:
         k = -np.expm1(-dt / self._tau) / dt * torque
         at = [i * TABLE_SIZE + _VEL_AT for i in range(self._n)]
         # per servo, as parallel lists: min/max position, lag gain, ±velocity limit, the
-        # offset of its Present Velocity register
-        self._consts = (lo, hi, k.tolist(), (-vmax).tolist(), vmax.tolist(), at)
+        # offset of its Present Velocity register, and whether v = 0 is inside ±vmax and
+        # the gain finite (then a servo at its goal stays exactly there)
+        k_l, vmin_l, vmax_l = k.tolist(), (-vmax).tolist(), vmax.tolist()
+        still = [a <= 0.0 <= b and math.isfinite(g)
+                 for a, b, g in zip(vmin_l, vmax_l, k_l, strict=True)]
+        self._consts = (lo, hi, k_l, vmin_l, vmax_l, at, still)
         self._dt = dt
         self._dirty = False
+        # every servo steps again until it is seen still (see ``step_n``)
+        self._rest.clear()
+        self._active = list(range(self._n))
+        self._arm_rest()
 
     def _write_present(self, i: int, velocity: float) -> None:
         """Present Velocity and Present Position of servo ``i`` from its motor state."""

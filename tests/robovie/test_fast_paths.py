@@ -161,3 +161,82 @@ def test_cycle_reports_are_read_only_and_keep_their_values(model: RobovieModel) 
     assert first.goal_raw.tolist() == before[1].tolist()
     for arr in (first.fresh, first.goal_raw, first.present_raw, first.velocity_raw):
         assert not arr.flags.writeable
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(moves=st.lists(st.tuples(st.integers(0, N - 1), st.integers(-600, 600)), max_size=6),
+       torque_off=st.sets(st.integers(0, N - 1), max_size=2),
+       steps=st.lists(st.integers(1, 4), min_size=4, max_size=12))
+def test_servos_left_alone_at_rest_step_as_the_vectorised_model(
+        model: RobovieModel, moves: list[tuple[int, int]], torque_off: set[int],
+        steps: list[int]) -> None:
+    """Servos at their goals are not stepped (see ``ServoBank.step_n``); positions and
+    present registers still equal the reference at every round while goals change under
+    them (by the bus's register path) and torque is switched (the table path)."""
+    dt = 0.005
+    bank = ServoBank([servo_params(j, 0.1 * i) for i, j in enumerate(model.joints)])
+    for i in range(N):
+        bank.write(i, Addr.TORQUE_ENABLE, b"\x01")
+    pos = np.array(bank.motor_positions)
+    words = bank.table.view("<i4")
+    for r, n in enumerate(steps):
+        if r % 3 == 1 and moves:  # a goal moves away from where its servo rests
+            i, delta = moves[r % len(moves)]
+            goal = bank.table.view("<i4")[:, Addr.GOAL_POSITION // 4].tolist()
+            goal[i] += delta
+            recs = b"".join(bytes((k,)) + g.to_bytes(4, "little", signed=True)
+                            for k, g in enumerate(goal))
+            bank.write_all(int(Addr.GOAL_POSITION), 4, recs)
+        if r == len(steps) // 2:
+            for i in torque_off:
+                bank.write(i, Addr.TORQUE_ENABLE, b"\x00")
+        if r == 1:
+            # a stale velocity in a servo that rests, then any write to its table: the step
+            # that follows writes its present registers again, as every step did
+            words[N - 1, Addr.PRESENT_VELOCITY // 4] = 77
+            bank.write(N - 1, Addr.LED, b"\x01")
+        vel = np.zeros(N)
+        for _ in range(n):
+            pos, vel = reference_step(bank, pos, dt)
+        bank.step_n(dt, n)
+        assert list(bank.motor_positions) == pos.tolist()
+        assert words[:, Addr.PRESENT_POSITION // 4].tolist() == np.rint(pos).astype(int).tolist()
+        assert words[:, Addr.PRESENT_VELOCITY // 4].tolist() == np.rint(
+            vel * (RAD_PER_COUNT / RAD_S_PER_VELOCITY_UNIT)).astype(int).tolist()
+
+
+@settings(max_examples=EXAMPLES, deadline=None)
+@given(rows=st.lists(st.lists(st.floats(-1.0, 1.0), min_size=N, max_size=N), min_size=1,
+                     max_size=4),
+       keep=st.lists(st.booleans(), min_size=N, max_size=N))
+def test_goal_counts_from_plain_floats_equal_the_vectorised_conversion(
+        model: RobovieModel, rows: list[list[float]], keep: list[bool]) -> None:
+    from actors.robovie import SimulatedBusBackend
+
+    backend = SimulatedBusBackend(model)
+    lo, hi = model.min_pos, model.max_pos
+    last: list[float] | None = None
+    for row in rows:
+        q = np.minimum(np.maximum(np.array(row) * np.maximum(-lo, hi), lo), hi).tolist()
+        if last is not None:  # some joints keep their last position
+            q = [a if k else b for a, b, k in zip(last, q, keep, strict=True)]
+        last = q
+        assert backend._raw_of(tuple(q)) == backend.to_raw(np.array(q)).tolist()
+
+
+def test_a_command_by_joint_index_equals_one_by_name(model: RobovieModel) -> None:
+    from actors.robovie import SafetyGovernor
+    from actors.robovie.model import NECK_JOINTS
+
+    by_name, by_index = SafetyGovernor(model), SafetyGovernor(model)
+    idx = [model.index(n) for n in NECK_JOINTS]
+    for k, vals in enumerate([(0.3, -0.2, 0.0), (2.0, -1.5, 0.4), (-0.1, 0.1, -0.01)]):
+        assert by_name.command(0.1 * k, dict(zip(NECK_JOINTS, vals, strict=True)))
+        assert by_index.command_joints(0.1 * k, idx, vals)
+        a, b = by_name.step(0.1 * k + 0.05), by_index.step(0.1 * k + 0.05)
+        assert a.q == b.q and a.v == b.v and a.mode is b.mode
+    by_name.estop(1.0)
+    by_index.estop(1.0)
+    assert not by_name.command(1.0, {"neck_yaw": 0.1})
+    assert not by_index.command_joints(1.0, idx[:1], (0.1,))
+    assert by_name.stats == by_index.stats
