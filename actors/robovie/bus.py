@@ -15,7 +15,7 @@ overheating hardware error at a bus step (``overload_p``, ``overheat_p``).
 from __future__ import annotations
 
 import struct
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -74,7 +74,8 @@ class SimulatedBus:
         self._row_of[bank.ids] = np.arange(len(bank))
         self.packets_in = 0
         self.bad_packets_in = 0
-        self._sync_cache: dict[tuple[bytes, int, int], _SyncBlock] = {}
+        self._sync_cache: dict[bytes, _SyncBlock] = {}  # by sync read parameters
+        self._decoded: dict[bytes, tuple[p.Packet]] = {}  # whole requests seen (``_packets``)
         self._all_ids = bytes(bank.ids.tolist())
         self._handlers: dict[int, Callable[[p.Packet], list[tuple[int, bytes]] | Reply]] = {
             p.Instruction.PING: self._ping,
@@ -145,22 +146,34 @@ class SimulatedBus:
             handler = self._handlers.get(item.instruction)
             out = handler(item) if handler else self._unknown(item)
             if isinstance(out, Reply):
-                replies.append(Reply(start + out.start, out.data, out.servo_id,
-                                     packets=out.packets))
+                replies.append(Reply(start + out.start, out.data, out.servo_id, False,
+                                     out.packets))
                 continue
             for sid, pkt in out:
                 replies.append(self._maybe_late(Reply(start, pkt, sid)))
         return replies
 
-    def _packets(self, data: bytes, buffered: int) -> list[p.Packet | p.ProtocolError]:
+    def _packets(self, data: bytes, buffered: int) -> Sequence[p.Packet | p.ProtocolError]:
         # One whole packet and nothing buffered (the usual case): skip the stream search.
         n = len(data)
         if not buffered and n >= 10 and n == 7 + (data[5] | data[6] << 8) and \
                 data.startswith(p.HEADER) and n <= 7 + p.MAX_LENGTH:
+            # A request the bus decoded before decodes the same (a packet is a function of
+            # its bytes, CRC check included): the sync read comes every cycle. Writes carry
+            # new values each time, so they are not kept.
+            known = self._decoded.get(data)
+            if known is not None:
+                return known
             try:
-                return [p.decode_framed(data, data[4], n - 7)]
+                pkt = p.decode_framed(data, data[4], n - 7)
             except p.ProtocolError:
                 pass  # let the parser count and classify it
+            else:
+                if pkt.instruction != p.Instruction.SYNC_WRITE:
+                    if len(self._decoded) >= _SYNC_CACHE_SIZE:
+                        self._decoded.clear()  # arbitrary requests cannot grow it unbounded
+                    self._decoded[data] = (pkt,)
+                return (pkt,)
         return self._parser.feed(data)
 
     def _maybe_late(self, reply: Reply) -> Reply:
@@ -265,25 +278,25 @@ class SimulatedBus:
 
     def _sync_read(self, pkt: p.Packet) -> list[tuple[int, bytes]] | Reply:
         params = pkt.params
-        if len(params) < 5:
-            return []
-        addr, length = _ADDR_LEN.unpack_from(params)
-        if addr + length > TABLE_SIZE:
-            return []
-        block = self._sync_block(params[4:], addr, length)
+        block = self._sync_cache.get(params)  # the same request every cycle
+        if block is None:
+            if len(params) < 5:
+                return []
+            addr, length = _ADDR_LEN.unpack_from(params)
+            if addr + length > TABLE_SIZE:
+                return []
+            block = self._sync_block(params, addr, length)
         if not block.sids:
             return []
         return self._status_block(block)
 
-    def _sync_block(self, ids: bytes, addr: int, length: int) -> _SyncBlock:
-        key = (ids, addr, length)
-        block = self._sync_cache.get(key)
-        if block is None:
-            if len(self._sync_cache) >= _SYNC_CACHE_SIZE:
-                self._sync_cache.clear()  # arbitrary requests cannot grow it without bound
-            block = _SyncBlock(bytes(s for s in ids if self._row_of[s] >= 0), addr, length,
-                               self._row_of)
-            self._sync_cache[key] = block
+    def _sync_block(self, params: bytes, addr: int, length: int) -> _SyncBlock:
+        """The prepared request for sync read parameters ``params`` (address, length, IDs)."""
+        if len(self._sync_cache) >= _SYNC_CACHE_SIZE:
+            self._sync_cache.clear()  # arbitrary requests cannot grow it without bound
+        block = _SyncBlock(bytes(s for s in params[4:] if self._row_of[s] >= 0), addr, length,
+                           self._row_of)
+        self._sync_cache[params] = block
         return block
 
     def _status_block(self, block: _SyncBlock) -> list[tuple[int, bytes]] | Reply:
@@ -296,7 +309,7 @@ class SimulatedBus:
         """
         buf = self.bank.buf
         datas = block.gather(buf)
-        crcs = list(map(_CRC, datas, block.head_crcs))  # equal lengths: one per servo
+        crcs = block.crcs(datas)
         raw = block.pack(datas, crcs)
         k = len(block.sids)
         if raw.count(_HDR3) != k or self.bank.any_hw_error:
@@ -332,6 +345,8 @@ class _SyncBlock:
         plen = length + 4  # INST + ERROR + data + CRC
         heads = [bytes([*p.HEADER, s, plen & 0xFF, plen >> 8, p.STATUS, 0]) for s in sids]
         self.head_crcs = [_CRC(h) for h in heads]
+        self._last_datas: tuple[bytes, ...] = ()  # see ``crcs``
+        self._last_crcs: list[int] = []
         self._length = length
         # One struct call frames all packets: head, data, CRC per servo.
         self._frame = struct.Struct("<" + f"9s{length}sH" * len(sids)).pack
@@ -345,6 +360,21 @@ class _SyncBlock:
                 fmt += f"{o - at}x{length}s"
                 at = o + length
             self._read = struct.Struct(fmt).unpack_from
+
+    def crcs(self, datas: tuple[bytes, ...]) -> list[int]:
+        """Each packet's CRC, continued from its head's CRC. A servo whose data bytes equal
+        those of the last request has the CRC it had then (a CRC is a function of the
+        bytes): most servos stand still most of the time."""
+        last = self._last_datas
+        if datas == last:
+            return self._last_crcs
+        if len(last) != len(datas):
+            crcs = list(map(_CRC, datas, self.head_crcs))  # equal lengths: one per servo
+        else:
+            crcs = [c if d == was else _CRC(d, h) for d, was, c, h in zip(
+                datas, last, self._last_crcs, self.head_crcs, strict=True)]
+        self._last_datas, self._last_crcs = datas, crcs
+        return crcs
 
     def gather(self, buf: bytearray) -> tuple[bytes, ...]:
         if self._read is not None:

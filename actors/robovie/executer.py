@@ -23,10 +23,11 @@ from .hal import JointState as BusState
 from .kinematics import HeadKinematics
 from .messages import JointState
 from .model import RobovieModel
-from .safety import EstopMode, SafetyGovernor
+from .safety import EstopMode, Mode, SafetyGovernor
 
 GAZE_KEYS = ("x", "y", "z")
 NECK = ("neck_yaw", "neck_pitch", "neck_roll")
+_MODE_VALUES = {m: m.value for m in Mode}  # an enum's .value is a slow descriptor
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -60,6 +61,7 @@ class RobovieExecuter(Executer):
         self._last_stamp: dict[str, float] = {}
         self._keys = (self.key(Category.STATE, "joints"), self.key(Category.STATE, "head_pose"))
         self._neck = [self.model.index(n) for n in NECK]
+        self._head = p.head_channel
 
     # --- inputs --------------------------------------------------------------
     def on_reflex(self, msg: ReflexAction) -> None:
@@ -105,11 +107,11 @@ class RobovieExecuter(Executer):
         targets = self.governor.step(now, measured=self.state)
         self.backend.apply(targets, now)
         self.state = self.backend.read_state(now)
-        self._publish(now, targets.mode.value)
+        self._publish(now, _MODE_VALUES[targets.mode])
 
     def _command(self, now: float, cmd: ChannelCommand) -> None:
         c = cmd.command
-        if cmd.channel == self.params.head_channel and "x" in c and "y" in c and "z" in c:
+        if cmd.channel == self._head and "x" in c and "y" in c and "z" in c:
             # ``_joints_for``'s gaze path, its angles handed over by joint index: the inverse
             # kinematics of finite numbers gives finite floats, so the governor's per-value
             # checks (name, type, finiteness) cannot fail and are skipped.

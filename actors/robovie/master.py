@@ -149,6 +149,15 @@ class BusMaster:
         self._all_ok = np.ones(n, dtype=bool)
         self._all_ok.flags.writeable = False
         self._spans = [(i * size, i * size + size - 2) for i in range(n)]
+        self._block_size = n * size
+        # A status packet of the sync read as a numpy record (the registers used), and the
+        # goals of all packets with one struct call.
+        self._packet_dt = np.dtype({"names": ["goal", "velocity", "position"],
+                                    "formats": [_I32] * 3,
+                                    "offsets": [_GOAL_AT, _VELOCITY_AT, _POSITION_AT],
+                                    "itemsize": size})
+        self._goals_of = struct.Struct(
+            "<" + f"{_GOAL_AT}xi{size - _GOAL_AT - 4}x" * n).unpack
         self._reads = 0
         # The goal sync write to every servo: a fixed head, then (id, goal) records.
         self._sw_prefix = _ADDR_LEN.pack(STATE_ADDR, 4)
@@ -165,9 +174,14 @@ class BusMaster:
             bytes([*p.HEADER, s, (STATE_LEN + 4) & 0xFF, (STATE_LEN + 4) >> 8, p.STATUS])
             for s in self.ids)
         self._head_crcs = [_CRC(h + b"\x00") for h in self._heads]  # CRC up to ERROR = 0
+        # the last fast read's data bytes per servo, and their CRCs (see ``_fast_block``):
+        # empty data, whose CRCs cannot match, to start with
+        self._last_datas: tuple[bytes, ...] = (b"",) * n
+        self._last_crcs: list[int] = [-1] * n
         # Byte images of "all true" / "all false" masks: comparing bytes is cheaper than
         # .all()/.any() on an 11-element array.
         self._true_bytes = bytes([1] * n)
+        self._full_mask: np.ndarray | None = None  # see ``write_goals``
         self._false_bytes = bytes(n)
         self._zeros = (0,) * n
 
@@ -185,8 +199,13 @@ class BusMaster:
                     now: float) -> None:
         """Sync write Goal Position to the masked servos that are not blocked (``goals_raw``:
         an array, or a list of ints)."""
-        if mask is not None and mask.tobytes() == self._true_bytes:
-            mask = None
+        if mask is not None:
+            if mask is self._full_mask and not mask.flags.writeable:
+                mask = None
+            elif mask.tobytes() == self._true_bytes:
+                if not mask.flags.writeable:
+                    self._full_mask = mask  # read-only and all true: known by identity now
+                mask = None
         if mask is None and not self._blocked_any:
             ok = None
         else:
@@ -240,13 +259,11 @@ class BusMaster:
             self.t = t_last
             ok = self._all_ok
             # The registers straight from the received bytes: read-only strided views of them.
-            n, view = len(self.ids), np.ndarray
-            goal = view((n,), _I32, rx, _GOAL_AT, (self._status_size,))
-            self._state = (goal, view((n,), _I32, rx, _POSITION_AT, (self._status_size,)),
-                           view((n,), _I32, rx, _VELOCITY_AT, (self._status_size,)))
+            regs = np.frombuffer(rx, self._packet_dt)
+            self._state = (regs["goal"], regs["position"], regs["velocity"])
             self._responding = ok
             self._reads += 1
-            goals = tuple(goal.tolist())
+            goals = self._goals_of(rx)
             if goals != self._pending:
                 self._check_goals(goals, None)
             self._pending = self._none
@@ -280,8 +297,7 @@ class BusMaster:
         """The common case in a few calls: every answer present, in order, unstuffed, valid,
         with no error number (an alert bit may be set). Its ERROR bytes; None if not that
         case."""
-        n = len(self.ids)
-        if len(rx) != n * self._status_size or rx.count(_HDR3) != n:
+        if len(rx) != self._block_size or rx.count(_HDR3) != len(self.ids):
             return None
         split = self._split(rx)
         if split[0::4] != self._heads:
@@ -289,7 +305,16 @@ class BusMaster:
         errs = split[1::4]
         if errs == self._zeros:
             # Head and ERROR are the fixed bytes whose CRC is precomputed: continue from it.
-            crcs = list(map(_CRC, split[2::4], self._head_crcs))  # both n long
+            # A servo whose data bytes are those of the last read has the CRC it had then
+            # (a CRC is a function of the bytes): most servos stand still most of the time.
+            datas = split[2::4]
+            last = self._last_datas
+            if datas == last:
+                crcs = self._last_crcs
+            else:
+                crcs = [c if d == was else _CRC(d, h) for d, was, c, h in zip(
+                    datas, last, self._last_crcs, self._head_crcs, strict=True)]
+                self._last_datas, self._last_crcs = datas, crcs
         elif all(e == p.ALERT_BIT or e == 0 for e in errs):
             crcs = [_CRC(rx[a:b]) for a, b in self._spans]
         else:

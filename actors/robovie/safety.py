@@ -150,6 +150,9 @@ class SafetyGovernor:
         self.vmax, self.amax = model.max_vel, model.max_acc
         self._lo, self._hi = self.lo.tolist(), self.hi.tolist()
         self._vmax, self._amax = self.vmax.tolist(), self.amax.tolist()
+        # joints whose limits make "at rest at its target" exact (see ``_advance``)
+        self._rest_ok = [math.isfinite(a) and a > 1e-6 and vm > 0.0
+                         for a, vm in zip(self._amax, self._vmax, strict=True)]
         self.watchdog_s = watchdog_s
         self.estop_mode = EstopMode(estop_mode)
         self.reflex_hold_s = reflex_hold_s
@@ -203,8 +206,12 @@ class SafetyGovernor:
             c = min(max(x, lo[i]), hi[i])
             clamped += c != x
             integrated[i] = c
-        self.stats.clamped += clamped
-        self._fresh(now)
+        stats = self.stats
+        stats.clamped += clamped
+        stats.accepted += 1  # ``_fresh``, inline
+        if now > self._last_fresh:
+            self._last_fresh = now
+        self._watchdog_tripped = False
         return True
 
     def reflex(self, now: float, targets: object, hold_s: float | None = None) -> bool:
@@ -403,12 +410,27 @@ class SafetyGovernor:
         lo, hi, vmax, amax = self._lo, self._hi, self._vmax, self._amax
         sqrt = math.sqrt
         dt2 = dt * dt
+        still = dt2 * 1e-12  # times a: see "at rest at its target" below
+        rest_ok = self._rest_ok
         for i in range(self._n):
             goal = target[i]
             hold = goal != goal or faulted[i]  # NaN: no target
             vi = v[i]
-            if hold and vi == 0.0:
-                continue  # at rest and holding: the step below leaves q and v exactly as they are
+            if vi == 0.0:
+                if hold:
+                    continue  # at rest and holding: the step below leaves q and v as they are
+                qi = q[i]
+                if goal == qi and rest_ok[i]:
+                    # At rest at its target, away from both limits: the step below gives
+                    # v_new = 0 (toward is 0; lo_v < 0 < hi_v, since the braking speeds
+                    # rh > 0 > rl once the distance to a limit exceeds a·dt²·1e-12: then
+                    # dt² + 2d/a exceeds dt² by more than sqrt's and dt²'s rounding), so
+                    # q + 0·dt and v = 0, exactly; "+ 0.0" as there (−0.0 becomes 0.0).
+                    m = amax[i] * still
+                    if hi[i] - qi > m and qi - lo[i] > m:
+                        q[i] = qi + 0.0
+                        v[i] = 0.0
+                        continue
             qi, a, vm = q[i], amax[i], vmax[i]
             # Largest speed that can still stop (at a) within a distance d: v·dt + v²/2a = d.
             if hold:

@@ -3,6 +3,7 @@ what the straightforward forms give: the vectorised servo step, per-packet encod
 
 from __future__ import annotations
 
+import math
 import os
 
 import numpy as np
@@ -240,3 +241,77 @@ def test_a_command_by_joint_index_equals_one_by_name(model: RobovieModel) -> Non
     assert not by_name.command(1.0, {"neck_yaw": 0.1})
     assert not by_index.command_joints(1.0, idx[:1], (0.1,))
     assert by_name.stats == by_index.stats
+
+
+def reference_advance(q: list[float], v: list[float], target: list[float], dt: float,
+                      lo: list[float], hi: list[float], vmax: list[float],
+                      amax: list[float]) -> None:
+    """The governor's per-joint step as it was written before joints at rest at their target
+    were skipped (every joint that is not holding at rest goes through the whole step)."""
+    sqrt = math.sqrt
+    dt2 = dt * dt
+    for i, goal in enumerate(target):
+        hold = goal != goal
+        vi = v[i]
+        if hold and vi == 0.0:
+            continue
+        qi, a, vm = q[i], amax[i], vmax[i]
+        if hold:
+            toward = 0.0
+        else:
+            err = goal - qi
+            d = err if err >= 0.0 else -err
+            r = a * (sqrt(dt2 + 2.0 * d / a) - dt)
+            r = r if r < vm else vm
+            toward = r if err > 0.0 else (-r if err < 0.0 else 0.0)
+        lo_v = vi - a * dt
+        lo_v = lo_v if lo_v > -vm else -vm
+        hi_v = vi + a * dt
+        hi_v = hi_v if hi_v < vm else vm
+        dh = hi[i] - qi
+        rh = a * (sqrt(dt2 + 2.0 * (dh if dh > 0.0 else 0.0) / a) - dt)
+        hi_v = hi_v if hi_v < rh else rh
+        hi_v = hi_v if hi_v > lo_v else lo_v
+        dl = qi - lo[i]
+        rl = -(a * (sqrt(dt2 + 2.0 * (dl if dl > 0.0 else 0.0) / a) - dt))
+        lo_v = lo_v if lo_v > rl else rl
+        lo_v = lo_v if lo_v < hi_v else hi_v
+        v_new = toward if toward > lo_v else lo_v
+        v_new = v_new if v_new < hi_v else hi_v
+        q_new = qi + v_new * dt
+        q_new = q_new if q_new > lo[i] else lo[i]
+        q_new = q_new if q_new < hi[i] else hi[i]
+        v[i] = (q_new - qi) / dt
+        q[i] = q_new
+
+
+# where a joint rests: at a limit, a hair inside it (on either side of the a·dt²·1e-12 bound
+# of the shortcut), anywhere inside, at ±0.0
+_GAPS = st.sampled_from([0.0, 1e-300, 1e-18, 1e-16, 4e-16, 1e-15, 1e-12, 1e-9, 0.5])
+
+
+@settings(max_examples=EXAMPLES * 4, deadline=None)
+@given(gaps=st.lists(st.tuples(_GAPS, st.booleans(), st.booleans()), min_size=N, max_size=N),
+       dt=st.floats(1e-4, 0.2), amax=st.floats(1e-3, 1e4), moving=st.sets(st.integers(0, N - 1)))
+def test_joints_at_rest_at_their_target_step_as_the_whole_step(
+        model: RobovieModel, gaps: list[tuple[float, bool, bool]], dt: float, amax: float,
+        moving: set[int]) -> None:
+    from actors.robovie import SafetyGovernor
+
+    gov = SafetyGovernor(model)
+    gov._amax = [amax] * N
+    gov._rest_ok = [True] * N
+    lo, hi = gov._lo, gov._hi
+    q = []
+    for i, (gap, upper, negzero) in enumerate(gaps):
+        x = (hi[i] - gap * (hi[i] - lo[i])) if upper else (lo[i] + gap * (hi[i] - lo[i]))
+        q.append(-0.0 if negzero and lo[i] < 0.0 < hi[i] else x)
+    q = [min(max(x, a), b) for x, a, b in zip(q, lo, hi, strict=True)]
+    v = [0.1 if i in moving else 0.0 for i in range(N)]
+    target = list(q)
+    gov._q, gov._v = list(q), list(v)
+    gov._advance(target, dt)
+    reference_advance(q, v, target, dt, lo, hi, gov._vmax, gov._amax)
+    assert [math.copysign(1.0, x) * abs(x) for x in gov._q] == q
+    assert [(x, math.copysign(1.0, x)) for x in gov._v] == [(x, math.copysign(1.0, x)) for x in v]
+    assert [math.copysign(1.0, x) for x in gov._q] == [math.copysign(1.0, x) for x in q]
