@@ -23,11 +23,10 @@ from .hal import JointState as BusState
 from .kinematics import HeadKinematics
 from .messages import JointState
 from .model import RobovieModel
-from .safety import EstopMode, Mode, SafetyGovernor
+from .safety import EstopMode, SafetyGovernor
 
 GAZE_KEYS = ("x", "y", "z")
 NECK = ("neck_yaw", "neck_pitch", "neck_roll")
-_MODE_VALUES = {m: m.value for m in Mode}  # an enum's .value is a slow descriptor
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -107,7 +106,8 @@ class RobovieExecuter(Executer):
         targets = self.governor.step(now, measured=self.state)
         self.backend.apply(targets, now)
         self.state = self.backend.read_state(now)
-        self._publish(now, _MODE_VALUES[targets.mode])
+        # ``_value_`` is ``.value`` without the enum descriptor's (and hash's) Python calls
+        self._publish(now, targets.mode._value_)
 
     def _command(self, now: float, cmd: ChannelCommand) -> None:
         c = cmd.command
