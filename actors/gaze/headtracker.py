@@ -36,6 +36,11 @@ class HeadTracker:
         self.pose: HeadPose | None = None
         """The latest pose, possibly held from an earlier frame (compare its time with now)."""
         self.last_fit: PoseFit | None = None
+        self.cross: FloatArray | None = None
+        """The cross-covariance (3, 3) of the latest pose's fit: the layout's centred points
+        against the observed ones, over the markers the fit used (its rotation is this
+        matrix's polar factor); a low-pass of it averages marker noise before the fit's
+        nonlinearity."""
         self._counts = {"frames": 0, "fitted": 0, "no_pose": 0, "outliers": 0, "bad_input": 0}
 
     def update(self, observed: Any, valid: Any = None, now: float = 0.0) -> HeadPose | None:
@@ -52,7 +57,7 @@ class HeadTracker:
             self._counts["bad_input"] += 1
             raise
         self._counts["frames"] += 1
-        fit = self._fit(obs, mask, now)
+        fit, cross = self._fit(obs, mask, now)
         if fit.pose is not None and fit.rms > self._params.max_rms:
             fit = PoseFit(None, fit.rms, fit.n_used, fit.rejected)
         self.last_fit = fit
@@ -61,20 +66,21 @@ class HeadTracker:
         else:
             self._counts["fitted"] += 1
             self._counts["outliers"] += int(fit.rejected >= 0)
-            self.pose = fit.pose
+            self.pose, self.cross = fit.pose, cross
         return self.pose
 
     def stats(self) -> dict[str, int]:
         """Counts of frames, fitted frames, frames without a pose, outliers dropped, bad inputs."""
         return dict(self._counts)
 
-    def _fit(self, obs: FloatArray, mask: BoolArray, now: float) -> PoseFit:
-        fit, worst = self._fit_mask(obs, mask, now)
+    def _fit(self, obs: FloatArray, mask: BoolArray, now: float
+             ) -> tuple[PoseFit, FloatArray | None]:
+        fit, worst, cross = self._fit_mask(obs, mask, now)
         p = self._params
         if not (p.reject_outlier and fit.pose is not None and fit.n_used > p.min_markers):
-            return fit
+            return fit, cross
         if worst <= p.outlier_threshold:
-            return fit
+            return fit, cross
         # Leave each valid marker out in turn; the first usable candidate of least RMS wins.
         # The candidates' RMS come from one stacked SVD (singular values only), and only the
         # winner is fitted in full, by the same code as every other fit.
@@ -85,38 +91,49 @@ class HeadTracker:
             self._loo_cache[key] = loo
         k = loo.choose(obs[mask], self._finite_layout)
         if k < 0:
-            return fit
+            return fit, cross
         marker = int(loo.marker[k])
         sub = mask.copy()
         sub[marker] = False
-        cand, _ = self._fit_mask(obs, sub, now)
-        return fit if cand.pose is None else PoseFit(cand.pose, cand.rms, cand.n_used, marker)
+        cand, _, sub_cross = self._fit_mask(obs, sub, now)
+        if cand.pose is None:
+            return fit, cross
+        return PoseFit(cand.pose, cand.rms, cand.n_used, marker), sub_cross
 
-    def _fit_mask(self, obs: FloatArray, mask: BoolArray, now: float) -> tuple[PoseFit, float]:
+    def _fit_mask(self, obs: FloatArray, mask: BoolArray, now: float
+                  ) -> tuple[PoseFit, float, FloatArray | None]:
         """The single-frame Kabsch fit with the layout's terms cached per mask (at most 2^N
-        masks); returns the fit and its worst marker residual. Written for the per-call cost:
-        this runs once per head frame."""
+        masks); returns the fit, its worst marker residual and its cross-covariance. Written
+        for the per-call cost: this runs once per head frame."""
         key = mask.tobytes()
         terms = self._cache.get(key)
         if terms is None:
             terms = _MaskTerms.of(self._layout, mask, self._params)
             self._cache[key] = terms
         if not terms.usable:
-            return PoseFit(None, float("nan"), terms.n, -1), float("nan")
+            return PoseFit(None, float("nan"), terms.n, -1), float("nan"), None
         # every marker valid (the usual frame): obs itself, not a copy, if laid out as one
         q = obs if terms.n == obs.shape[0] and obs.flags.c_contiguous else obs[mask]
         q_bar = terms.ones @ q
         qc = q - q_bar
-        u, _, vt = _svd(terms.centred_t @ qc, self._finite_layout)
-        rot = vt.T @ u.T
-        if _det3(rot) < 0.0:
-            vt[2] *= -1.0
-            rot = vt.T @ u.T
+        cross = terms.centred_t @ qc
+        rot = polar_rotation(cross, self._finite_layout)
         pos = q_bar - rot @ terms.mean
         diff = terms.centred @ rot.T - qc
         r2 = _SUM(diff * diff, axis=1).tolist()  # ndarray.sum without its Python wrapper
         rms = math.sqrt(sum(r2) / terms.n)
-        return PoseFit(HeadPose(now, pos, rot), rms, terms.n, -1), math.sqrt(max(r2))
+        return PoseFit(HeadPose(now, pos, rot), rms, terms.n, -1), math.sqrt(max(r2)), cross
+
+
+def polar_rotation(cross: FloatArray, finite: bool = False) -> FloatArray:
+    """The rotation R minimising sum |R p_i - q_i|^2 for the cross-covariance
+    ``cross`` = sum p_i q_i^T (Kabsch): V diag(1, 1, d) U^T from its SVD."""
+    u, _, vt = _svd(cross, finite)
+    rot: FloatArray = vt.T @ u.T
+    if _det3(rot) < 0.0:
+        vt[2] *= -1.0
+        rot = vt.T @ u.T
+    return rot
 
 
 _ALL_AXIS = np.logical_and.reduce

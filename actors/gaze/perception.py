@@ -19,7 +19,7 @@ from .confirming import NodDetector, NodParams
 from .gazefocus import GazeFocusParams, gaze_focus
 from .gazemap import GazeMap, GazeMapParams
 from .headpose import HeadFitParams
-from .headtracker import HeadTracker
+from .headtracker import HeadTracker, polar_rotation
 from .messages import (
     Annotation,
     Flag,
@@ -71,6 +71,10 @@ class HumanHeadParams:
     max_smoothing_s: float = 1.0
     #: s: the fit residual is averaged over this before it sets the time constant
     noise_window_s: float = 1.0
+    #: low-pass the fits' cross-covariance and take the line of sight from its rotation,
+    #: rather than low-pass the fitted lines of sight [choice: the cross-covariance is linear
+    #: in the markers, so the low-pass averages their noise before the fit's nonlinearity]
+    smooth_cross: bool = True
 
     def __post_init__(self) -> None:
         for key in ("smoothing_s", "max_smoothing_s", "noise_window_s"):
@@ -96,6 +100,7 @@ class HumanHead(Process):
         self.history = PoseHistory(p.history_s, p.history_hz)
         self._key = self.key(Category.PERCEPT, "human_head")
         self._filtered: tuple[Vec3, Vec3, float] | None = None
+        self._cross: np.ndarray | None = None  # the low-passed cross-covariance (smooth_cross)
         self._residual: tuple[float, float] | None = None  # (average fit residual, time)
         self._noise_key = self.key(Category.PERCEPT, "human_head_noise")
         self._noise_sent = 1.0  # the last noise ratio published (1: clean, never sent)
@@ -117,7 +122,9 @@ class HumanHead(Process):
         fit = tracker.last_fit
         if fit is not None and fit.pose is pose:
             self._track_residual(fit.rms, now)
-        position, direction = self._smooth(pose.position.tolist(), pose.direction.tolist(), now)
+        cross = tracker.cross if p.smooth_cross else None
+        position, direction = self._smooth(pose.position.tolist(), pose.direction.tolist(),
+                                           cross, now)
         self.history.offer(now, position, direction)
         self.ctx.bus.publish(self._key, HeadPose(now, position, direction, True))
         self._publish_noise(now)
@@ -155,31 +162,50 @@ class HumanHead(Process):
 
     def _time_constant(self) -> float:
         p: HumanHeadParams = self.params
-        ref = p.noise_ref_m
-        if ref <= 0.0 or self._residual is None or self._residual[0] <= ref:
-            return p.smoothing_s
-        return min(p.max_smoothing_s, p.smoothing_s * self._residual[0] / ref)
+        return min(p.max_smoothing_s, p.smoothing_s * self._noise_ratio())
 
-    def _smooth(self, position: list[float], direction: list[float], now: float
-                ) -> tuple[Vec3, Vec3]:
-        """The low-pass, in plain floats (3-vectors cost less so than in numpy; the same
-        element-wise operations give the same bits). The norm stays numpy's: it is a BLAS
-        dot product, whose rounding plain floats do not reproduce."""
+    def _smooth(self, position: list[float], direction: list[float],
+                cross: np.ndarray | None, now: float) -> tuple[Vec3, Vec3]:
+        """The low-pass of the position and of the line of sight, which is the low-passed
+        ``cross`` covariance's when one is given. Plain floats for the 3-vectors (they cost
+        less so than in numpy; the same element-wise operations give the same bits)."""
         x, y, z = position
-        u, v, w = direction
         tau = self._time_constant()
         if tau <= 0.0 or self._filtered is None:
-            self._filtered = ((x, y, z), (u, v, w), now)
-            return (x, y, z), (u, v, w)
-        (px, py, pz), (du, dv, dw), t0 = self._filtered
+            self._cross = None if cross is None else cross.copy()
+            d = _line_of_sight(cross) if cross is not None else _vec3(direction)
+            self._filtered = ((x, y, z), d, now)
+            return (x, y, z), d
+        (px, py, pz), old, t0 = self._filtered
         a = 1.0 - math.exp(-max(0.0, now - t0) / tau)
         pos = (px + a * (x - px), py + a * (y - py), pz + a * (z - pz))
-        du, dv, dw = du + a * (u - du), dv + a * (v - dv), dw + a * (w - dw)
-        d3 = np.array((du, dv, dw))
-        norm = math.sqrt(d3.dot(d3)) or 1.0
-        d = (du / norm, dv / norm, dw / norm)
+        if cross is not None and self._cross is not None:
+            self._cross += a * (cross - self._cross)
+            d = _line_of_sight(self._cross)
+        else:
+            d = _blend_direction(old, direction, a)
         self._filtered = (pos, d, now)
         return pos, d
+
+
+def _vec3(v: list[float]) -> Vec3:
+    x, y, z = v
+    return (x, y, z)
+
+
+def _line_of_sight(cross: np.ndarray) -> Vec3:
+    u, v, w = polar_rotation(cross)[:, 0].tolist()
+    return (u, v, w)
+
+
+def _blend_direction(old: Vec3, new: list[float], a: float) -> Vec3:
+    """old moved by ``a`` toward new, renormalised. The norm stays numpy's: it is a BLAS dot
+    product, whose rounding plain floats do not reproduce."""
+    (du, dv, dw), (u, v, w) = old, new
+    du, dv, dw = du + a * (u - du), dv + a * (v - dv), dw + a * (w - dw)
+    d3 = np.array((du, dv, dw))
+    norm = math.sqrt(d3.dot(d3)) or 1.0
+    return (du / norm, dv / norm, dw / norm)
 
 
 def _mean_head(frames: list[MarkerFrame]) -> tuple[np.ndarray, np.ndarray]:

@@ -13,6 +13,7 @@ from actors.gaze import (
     fit_pose,
     fit_poses,
 )
+from actors.gaze.headtracker import polar_rotation
 
 # A headband of six markers and two on the crown, in the head frame (m).
 _ANGLES = np.radians([0.0, 60.0, 120.0, 180.0, 240.0, 300.0])
@@ -127,6 +128,13 @@ def test_one_outlier_marker_is_rejected_single_and_batch() -> None:
     assert tracker.last_fit is not None
     assert tracker.last_fit.rejected == 5
     assert tracker.stats()["outliers"] == 1
+    # the fit's cross-covariance is over the markers it kept, and gives its rotation
+    assert tracker.cross is not None
+    kept = np.arange(8) != 5
+    centred = LAYOUT[kept] - LAYOUT[kept].mean(axis=0)
+    expected = centred.T @ (obs[kept] - obs[kept].mean(axis=0))
+    np.testing.assert_allclose(tracker.cross, expected, atol=1e-12)
+    np.testing.assert_allclose(polar_rotation(tracker.cross), pose.rotation, atol=1e-12)
 
 
 def test_batch_fit_matches_single_fits_and_holds_last() -> None:

@@ -15,14 +15,15 @@ SECONDS = 12.0
 FIXED = {"human_head.noise_ref_m": 0.0}
 
 
-def _directions(level: float, overrides: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
+def _directions(level: float, overrides: dict[str, object],
+                seconds: float = SECONDS) -> tuple[np.ndarray, np.ndarray]:
     poses: list[HeadPose] = []
 
     def tap(_key: str, msg: Message) -> None:
         if isinstance(msg, HeadPose) and msg.valid:
             poses.append(msg)
 
-    scenario = generate_for_seed(3, SECONDS)
+    scenario = generate_for_seed(3, seconds)
     run_scenario(scenario, noise_level=level, noise_seed=11, overrides=overrides,
                  taps={"percept/human_head": tap})
     stamps = np.array([p.stamp for p in poses])
@@ -88,3 +89,15 @@ def test_noisy_markers_widen_new_gaze_map_components() -> None:
     # components made once the noise is known start wider (up to sigma_max, 0.15)
     assert max(spreads) > 0.075 and max(spreads) <= 0.15
     assert np.median(spreads) > 0.05
+
+
+def test_smoothing_the_cross_covariance_tracks_the_head_closer_than_its_directions() -> None:
+    # Same filter gains either way; only what is low-passed differs (gaze.toml: smooth_cross).
+    # 20 s: the first seconds are the filter's warm-up, where both are as far off.
+    off = {"human_head.smooth_cross": False}
+    _, cross = _directions(0.25, {}, 20.0)
+    _, directions = _directions(0.25, off, 20.0)
+    assert cross.mean() < 0.9 * directions.mean(), (cross.mean(), directions.mean())
+    _, clean_cross = _directions(0.0, {}, 20.0)
+    _, clean_directions = _directions(0.0, off, 20.0)
+    assert abs(np.median(clean_cross) - np.median(clean_directions)) < 0.1
