@@ -71,9 +71,11 @@ class HumanHeadParams:
     max_smoothing_s: float = 1.0
     #: s: the fit residual is averaged over this before it sets the time constant
     noise_window_s: float = 1.0
-    #: low-pass the fits' cross-covariance and take the line of sight from its rotation,
-    #: rather than low-pass the fitted lines of sight [choice: the cross-covariance is linear
-    #: in the markers, so the low-pass averages their noise before the fit's nonlinearity]
+    #: the line of sight's low-pass in two stages of half the time constant each: the fits'
+    #: cross-covariance, then the line of sight of its rotation, rather than one stage on the
+    #: fitted lines of sight [choice: the covariance is linear in the markers, so the first
+    #: stage averages their noise before the fit's nonlinearity; the second smooths what the
+    #: rotation of a noisy covariance still jitters; two stages of tau/2 delay as one of tau]
     smooth_cross: bool = True
 
     def __post_init__(self) -> None:
@@ -166,8 +168,9 @@ class HumanHead(Process):
 
     def _smooth(self, position: list[float], direction: list[float],
                 cross: np.ndarray | None, now: float) -> tuple[Vec3, Vec3]:
-        """The low-pass of the position and of the line of sight, which is the low-passed
-        ``cross`` covariance's when one is given. Plain floats for the 3-vectors (they cost
+        """The low-pass of the position and of the line of sight; with a ``cross``
+        covariance, the line of sight's is in two stages: the covariance, then the line of
+        sight of its rotation. Plain floats for the 3-vectors (they cost
         less so than in numpy; the same element-wise operations give the same bits)."""
         x, y, z = position
         tau = self._time_constant()
@@ -180,8 +183,11 @@ class HumanHead(Process):
         a = 1.0 - math.exp(-max(0.0, now - t0) / tau)
         pos = (px + a * (x - px), py + a * (y - py), pz + a * (z - pz))
         if cross is not None and self._cross is not None:
-            self._cross += a * (cross - self._cross)
-            d = _line_of_sight(self._cross)
+            # two stages of half the time constant: the delay of one stage of tau, and at
+            # 25% noise a third of its step-to-step jitter (a second-order low-pass)
+            half = 1.0 - math.exp(-max(0.0, now - t0) / (0.5 * tau))
+            self._cross += half * (cross - self._cross)
+            d = _blend_direction(old, list(_line_of_sight(self._cross)), half)
         else:
             d = _blend_direction(old, direction, a)
         self._filtered = (pos, d, now)

@@ -91,13 +91,15 @@ def test_noisy_markers_widen_new_gaze_map_components() -> None:
     assert np.median(spreads) > 0.05
 
 
-def test_smoothing_the_cross_covariance_tracks_the_head_closer_than_its_directions() -> None:
+def test_two_stage_smoothing_tracks_the_head_closer_and_steadier_than_one_stage() -> None:
     # Same filter gains either way; only what is low-passed differs (gaze.toml: smooth_cross).
     # 20 s: the first seconds are the filter's warm-up, where both are as far off.
     off = {"human_head.smooth_cross": False}
-    _, cross = _directions(0.25, {}, 20.0)
-    _, directions = _directions(0.25, off, 20.0)
-    assert cross.mean() < 0.9 * directions.mean(), (cross.mean(), directions.mean())
+    two_stage, cross = _directions(0.25, {}, 20.0)
+    one_stage, directions = _directions(0.25, off, 20.0)
+    assert cross.mean() < 0.95 * directions.mean(), (cross.mean(), directions.mean())
+    assert np.median(cross) < 0.85 * np.median(directions)
+    assert _jitter_deg(two_stage) < 0.5 * _jitter_deg(one_stage)
     _, clean_cross = _directions(0.0, {}, 20.0)
     _, clean_directions = _directions(0.0, off, 20.0)
     assert abs(np.median(clean_cross) - np.median(clean_directions)) < 0.1
