@@ -17,9 +17,11 @@ import asyncio
 import contextlib
 import ctypes
 import os
+import select
 import selectors
 import signal
 import sys
+import threading
 from collections.abc import Awaitable, Callable
 from typing import Any, TypeVar
 
@@ -43,6 +45,38 @@ def die_with_parent(parent: int) -> None:
     ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
     if os.getppid() != parent:
         os.kill(os.getpid(), signal.SIGTERM)
+
+
+def exit_with(pid: int) -> None:
+    """SIGTERM this process when process ``pid`` (not its parent: a process-pool worker's
+    parent is the pool's fork server, which outlives a killed pool owner) has ended.
+
+    A daemon thread waits on a pidfd (Linux); elsewhere it looks each second.
+    """
+    threading.Thread(target=_wait_then_terminate, args=(pid,), daemon=True,
+                     name=f"exit-with-{pid}").start()
+
+
+def _wait_then_terminate(pid: int) -> None:
+    try:
+        fd = os.pidfd_open(pid)
+    except (AttributeError, OSError):  # no pidfds here, or pid already gone
+        while _alive(pid):
+            threading.Event().wait(1.0)
+    else:
+        select.select([fd], [], [])
+        os.close(fd)
+    os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, someone else's
+        return True
+    return True
 
 
 def precise_loop() -> asyncio.AbstractEventLoop:

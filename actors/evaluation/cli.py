@@ -9,9 +9,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import shlex
+import signal
 import sys
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 from actors.evaluation.config import DEFAULT_CONFIG, EvaluationConfig, load_evaluation_config
@@ -49,18 +53,40 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.set_defaults(func=handler)
 
 
+def _interrupt(signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM (a job scheduler, `kill`) stops an evaluation as Ctrl-C does: queued runs
+    dropped, the workers ended, no half-written report. Only where signals can be set."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def handler(args: argparse.Namespace) -> int:
     try:
         cfg = load_evaluation_config(args.config)
         if args.gaze_config is not None:
             cfg = dataclasses.replace(cfg, gaze_config=args.gaze_config.resolve())
         plan = make_plan(args, cfg)
-        ev = evaluate(plan, cfg, progress=not args.no_progress,
-                      log_level=_worker_log_level(getattr(args, "log_level", "warning")))
-        results = write_report(args.out, ev, cfg, _command(args))
+        with _sigterm_as_interrupt():
+            ev = evaluate(plan, cfg, progress=not args.no_progress,
+                          log_level=_worker_log_level(getattr(args, "log_level", "warning")))
+            results = write_report(args.out, ev, cfg, _command(args))
     except EicaError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("interrupted: no report written", file=sys.stderr)
+        return 130
     overlap = results["calibration"]["reported_overlaps_calibration"]
     if overlap:
         print(f"warning: reported seeds {overlap} are calibration seeds: these results are not "

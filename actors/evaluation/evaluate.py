@@ -93,7 +93,7 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
             _progress(progress, len(plan.sources), len(specs)) as bar:
         t0 = time.perf_counter()
         pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("forkserver"),
-                                   initializer=init_worker, initargs=(log_level,))
+                                   initializer=init_worker, initargs=(log_level, os.getpid()))
         try:
             out = _drive(pool, plan, cfg, by_source, tolerances, Path(scratch), bar)
         except BaseException:

@@ -32,6 +32,7 @@ from actors.scenario import Scenario, Tolerances, builtin_scenario, load_config
 from actors.scenario.generator import generate_for_seed
 from actors.scenario.model import intervals_array
 from eica_async.logs import configure_logging
+from eica_async.runner import exit_with
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,9 +87,11 @@ class RunResult:
     intentionality: dict[str, np.ndarray] | None = None
 
 
-def init_worker(log_level: str) -> None:
-    """Process-pool initializer: a worker is an entry point, so it configures logging."""
+def init_worker(log_level: str, owner: int) -> None:
+    """Process-pool initializer: a worker is an entry point, so it configures logging; it
+    ends with the pool's ``owner`` process, however that one ends (SIGKILL included)."""
     configure_logging(log_level)
+    exit_with(owner)
 
 
 def build(source: Source, duration_s: float | None, scenario_config: Path,

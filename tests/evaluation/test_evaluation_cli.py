@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -71,3 +75,59 @@ def test_a_failing_run_is_reported_with_what_failed(tmp_path: Path,
     err = capsys.readouterr().err
     assert "run builtin:1 at noise 0.0 failed" in err and "no-such-gaze.toml" in err
     assert not (tmp_path / "r" / "results.json").exists()
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every live process below ``pid`` (Linux /proc)."""
+    found: set[int] = set()
+    todo = [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            tasks = list(Path(f"/proc/{p}/task").iterdir())
+        except FileNotFoundError:
+            continue
+        for task in tasks:
+            try:
+                kids = {int(k) for k in (task / "children").read_text().split()}
+            except (FileNotFoundError, ProcessLookupError):
+                continue
+            todo += sorted(kids - found)
+            found |= kids
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").exists(), reason="needs Linux /proc")
+def test_sigterm_stops_an_evaluation_and_its_workers(tmp_path: Path) -> None:
+    cmd = [sys.executable, "-m", "eica_async.cli", "evaluate", "--out", str(tmp_path / "r"),
+           "--scenarios", "1", "2", "3", "--levels", "--duration", "60", "--jobs", "2",
+           "--no-progress"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 40.0
+        workers: set[int] = set()
+        while len(workers) < 3 and time.monotonic() < deadline:  # fork server + 2 workers
+            workers = _descendants(proc.pid)
+            time.sleep(0.05)
+        assert len(workers) >= 3, workers
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 130, err
+        assert "interrupted: no report written" in err
+        assert not (tmp_path / "r" / "results.json").exists()
+        deadline = time.monotonic() + 10.0
+        while any(_alive(p) for p in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not any(_alive(p) for p in workers)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=10)
