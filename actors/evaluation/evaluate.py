@@ -103,6 +103,7 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
         pool.shutdown()
         wall = time.perf_counter() - t0
     results, built, peak = out
+    results.sort(key=lambda r: r.order)
     bound = _self_peak_mb() + sum(max(r.peak_rss_mb for r in results if r.pid == pid)
                                   for pid in {r.pid for r in results})
     log.info("evaluation done", runs=len(results), wall_s=wall)

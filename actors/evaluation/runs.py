@@ -86,6 +86,12 @@ class RunResult:
     plan_times: np.ndarray | None = None
     intentionality: dict[str, np.ndarray] | None = None
 
+    @property
+    def order(self) -> tuple[str, str, int, float]:
+        """Where the run sits in a report: by group, source and level, not by when it ended
+        (the summaries' sums then add up in one order, so a rerun gives the same bits)."""
+        return (self.source.group, self.source.kind, self.source.number, self.level)
+
 
 def init_worker(log_level: str, owner: int) -> None:
     """Process-pool initializer: a worker is an entry point, so it configures logging; it

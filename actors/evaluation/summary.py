@@ -54,7 +54,7 @@ def results_json(ev: Evaluation, cfg: EvaluationConfig) -> dict[str, Any]:
     out["calibration"] = _calibration(ev, cfg)
     out["goals"] = _goals(out, cfg)
     out["definitions"] = DEFINITIONS
-    out["runs"] = [_run_row(r) for r in sorted(ev.results, key=_order)]
+    out["runs"] = [_run_row(r) for r in ev.results]
     return out
 
 
@@ -77,10 +77,6 @@ DEFINITIONS = {
     "worst_ratio": "max over noisy levels of |error(level) - error(0)| / level: below 1, it "
                    "grew more slowly at every level",
 }
-
-
-def _order(r: RunResult) -> tuple[str, str, int, float]:
-    return (r.source.group, r.source.kind, r.source.number, r.level)
 
 
 def _table(runs: Sequence[RunResult], cfg: EvaluationConfig) -> dict[str, Any]:
