@@ -52,7 +52,6 @@ class Codec:
         self.limits = limits
         self._checks: dict[type[Message], tuple[tuple[str, Check], ...]] = {}
         self._fast: dict[str, Callable[[dict[str, Any]], Message | None]] = {}
-        self._encoders: dict[type[Message], Callable[[Message], dict[str, Any]]] = {}
         # Made once: building the options on every call costs more than the parse.
         self._packer = msgpack.Packer(default=_encode_ext, use_bin_type=True)
         self._unpack = functools.partial(
@@ -65,9 +64,7 @@ class Codec:
     # --- encoding ------------------------------------------------------------
     def encode(self, msg: Message) -> bytes:
         cls = type(msg)
-        to_plain = self._encoders.get(cls)
-        if to_plain is None:
-            to_plain = self._encoders[cls] = _make_encoder(cls)
+        to_plain = _ENCODERS.get(cls) or _encoder_for(cls)
         try:
             out: bytes = self._packer.pack(to_plain(msg))
         except (TypeError, ValueError, OverflowError) as exc:
@@ -310,9 +307,21 @@ def _nested_builder(cls: type[Message], codec: Codec) -> Callable[[Any], Message
     return nested
 
 
+# Per message class, its generated encoder: made once per process (a pure function of the
+# class, so one cache serves every codec) and used for nested messages too.
+_ENCODERS: dict[type[Message], Callable[[Message], dict[str, Any]]] = {}
+
+
+def _encoder_for(cls: type[Message]) -> Callable[[Message], dict[str, Any]]:
+    fn = _ENCODERS.get(cls)
+    if fn is None:
+        fn = _ENCODERS[cls] = _make_encoder(cls)
+    return fn
+
+
 def _plain_value(v: Any) -> Any:
     if isinstance(v, Message):
-        return _to_plain(v)
+        return (_ENCODERS.get(type(v)) or _encoder_for(type(v)))(v)
     if isinstance(v, tuple):
         return [_plain_value(x) for x in v]
     return v
