@@ -11,8 +11,10 @@ executer's node.
 
 from __future__ import annotations
 
+import itertools
 import json
 import signal
+import statistics
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -66,6 +68,22 @@ def _published_at(states: list[dict[str, Any]], before: float) -> Callable[[dict
     """
     offset = min(e["t"] - e["stamp"] for e in states if e["t"] < before)
     return lambda e: float(e["stamp"]) + offset
+
+
+def _stepped_through(states: list[dict[str, Any]], hold: dict[str, Any], back_at: float,
+                     at: Callable[[dict[str, Any]], float], down_at: float) -> float:
+    """States the executer published from ``hold`` to the first state after ``back_at``,
+    over what its own rate before the cut gives for that time: ~1 if it kept stepping
+    through the outage, far less if it froze. Published = those the observer got plus those
+    lost on the way (zenoh may drop part of what queued up behind the cut link; the
+    observer counts each as a gap when the next state arrives)."""
+    before = [e for e in states if at(e) < down_at]
+    period = statistics.median(b["stamp"] - a["stamp"] for a, b in itertools.pairwise(before))
+    i = states.index(hold)
+    j = next(k for k, e in enumerate(states) if at(e) >= back_at)
+    got = j - i
+    lost = states[j]["stats"]["dropped"] - hold["stats"]["dropped"]
+    return float((got + lost) / ((states[j]["stamp"] - hold["stamp"]) / period))
 
 
 def _commanded(states: list[dict[str, Any]], when: Callable[[dict[str, Any]], float],
@@ -125,8 +143,9 @@ def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
     time.sleep(max(0.0, down_at + OUTAGE_S - time.monotonic()))
     back_at = time.monotonic()   # nothing can have crossed the link before this
     hosts.link(up=True)
-    up_at = time.monotonic()
-    wait_until(lambda: _integrator(_events(observer, events), True, up_at), 10.0,
+    # from back_at, not from when link() returns: zenoh may reconnect, and the integrator's
+    # presence come back, before the namespace commands that raise the link have returned
+    wait_until(lambda: _integrator(_events(observer, events), True, back_at), 10.0,
                "the integrator to come back")
     wait_until(lambda: commanded(at, back_at), 10.0, "the executer to resume")
     states = _states(events)
@@ -138,7 +157,7 @@ def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
     hold = next(e for e in states if at(e) >= down_at and e["values"]["holding"])
     assert at(hold) - down_at <= LEASE_S + MARGIN_S + 0.1
     outage = [e for e in states if at(hold) <= at(e) < back_at]
-    assert at(outage[-1]) >= back_at - LEASE_S   # it kept stepping through the outage
+    assert _stepped_through(states, hold, back_at, at, down_at) >= 0.7
     assert all(e["values"]["holding"] for e in outage)   # no resume while unreachable
     assert len({(e["values"]["yaw"], e["values"]["pitch"], e["values"]["applied"])
                 for e in outage}) == 1   # nothing moved while the commander was unreachable
