@@ -150,9 +150,7 @@ def _differences(r: dict[str, Any], cfg: EvaluationConfig) -> str:
         claim = ("grows more slowly than the input error at every level"
                  if f["slower_at_every_level"] else
                  "does NOT grow more slowly than the input error at every level")
-        rej = (f", rejection below {100 * cfg.goals.rejection_below:g}%: "
-               f"{f['rejection_slope']:.3f} ± {f['rejection_slope_se']:.3f} of the input error "
-               f"reaches it (slope; largest single level {f['rejection']:.3f})"
+        rej = (f", rejection below {100 * cfg.goals.rejection_below:g}%: {_rejection(f)}"
                if "rejection" in f else "")
         lines.append(f"- **noise, {LABELS[b]}**: the error {claim} (worst "
                      f"{f['worst_ratio']:.2f} of the input error, at "
@@ -167,6 +165,13 @@ def _differences(r: dict[str, Any], cfg: EvaluationConfig) -> str:
     missed = [g for g in r["goals"] if not g["met"]]
     lines.append(f"- Goals missed: {len(missed)} of {len(r['goals'])} (below).\n")
     return "\n".join(lines)
+
+
+def _rejection(found: dict[str, Any]) -> str:
+    if "rejection_slope" not in found:
+        return f"{found['rejection']:.3f} of the input error reaches it (one level: no slope)"
+    return (f"{found['rejection_slope']:.3f} ± {found['rejection_slope_se']:.3f} of the input "
+            f"error reaches it (slope; largest single level {found['rejection']:.3f})")
 
 
 def _trend(r: dict[str, Any]) -> list[str]:

@@ -138,12 +138,24 @@ def _findings(noise: dict[str, Any], cfg: EvaluationConfig) -> dict[str, Any]:
         worst, at = worst_ratio(lv, err)
         entry: dict[str, Any] = {"growth": growth_ratio(lv, err), "worst_ratio": worst,
                                  "worst_level": at, "slower_at_every_level": worst < 1.0}
-        if any(0 < x <= cfg.goals.rejection_below + 1e-12 for x in lv):
+        noisy = sum(0 < x <= cfg.goals.rejection_below + 1e-12 for x in lv)
+        if noisy:
             entry["rejection"] = rejection(lv, err, cfg.goals.rejection_below)
+        if noisy >= 2:  # a line through 0 and one noisy level says nothing of its scatter
             slope, se = rejection_slope(lv, err, cfg.goals.rejection_below)
             entry["rejection_slope"], entry["rejection_slope_se"] = slope, se
         found[b] = entry
     return found
+
+
+def _rejection_figure(found: dict[str, Any]) -> tuple[str, float]:
+    """How a behaviour's noise rejection reads, and the figure its goal is judged on: the
+    slope when there are levels enough for one, else the single level's ratio."""
+    single = float(found["rejection"])
+    if "rejection_slope" not in found:
+        return f"{single:.3f} (one level: no slope)", single
+    slope, se = float(found["rejection_slope"]), float(found["rejection_slope_se"])
+    return f"slope {slope:.3f} ± {se:.3f} (largest single level {single:.3f})", slope
 
 
 def _timing(ev: Evaluation) -> dict[str, Any]:
@@ -212,12 +224,11 @@ def _goals(out: dict[str, Any], cfg: EvaluationConfig) -> list[dict[str, Any]]:
                            f"{100 * f['worst_level']:g}%); over the sweep {f['growth']:.3f}",
                            f["slower_at_every_level"]))
         if "rejection" in f:
+            text, judged = _rejection_figure(f)
             goals.append(_goal(
                 f"noise: {b} rejection below {100 * g.rejection_below:g}% (under "
-                f"{g.rejection_tolerance:g} of the input error)",
-                f"slope {f['rejection_slope']:.3f} ± {f['rejection_slope_se']:.3f} (largest "
-                f"single level {f['rejection']:.3f})",
-                f["rejection_slope"] < g.rejection_tolerance))
+                f"{g.rejection_tolerance:g} of the input error)", text,
+                judged < g.rejection_tolerance))
     for b, fit in out["fits"].items():
         goals.append(_goal(f"noise: quadratic fit of the {b} error better than linear "
                            "(adjusted R^2)",

@@ -107,3 +107,18 @@ def test_goals_and_calibration_are_reported(written: tuple[Path, dict[str, objec
                  "## Where the results differ from the paper's", "## Calibration protocol",
                  "![fig8_mutual_gaze_fits.png](fig8_mutual_gaze_fits.png)"):
         assert text in md
+
+
+def test_one_noise_level_below_25_percent_gives_a_rejection_without_a_slope(
+        tmp_path: Path, cfg: EvaluationConfig) -> None:
+    # e.g. `eica evaluate --levels 0.1 0.5`: one level in (0, 0.25], no line to fit there
+    results = [_result(k, lv) for k in SCENARIOS for lv in (0.0, 0.1, 0.5)]
+    ev = Evaluation(Plan(tuple(Source("builtin", k) for k in SCENARIOS)), results, [], 1.0, 2,
+                    900.0, 1000.0)
+    r = write_report(tmp_path, ev, cfg, "eica evaluate --levels 0.1 0.5 --out x")
+    found = r["findings"]["mutual_gaze"]
+    assert found["rejection"] == pytest.approx((8 * 0.1 + 4 * 0.01) / 30 / 0.1)
+    assert "rejection_slope" not in found
+    rows = [g for g in r["goals"] if "mutual_gaze rejection" in g["goal"]]
+    assert rows and rows[0]["measured"].endswith("(one level: no slope)")
+    assert "(one level: no slope)" in (tmp_path / "report.md").read_text()
