@@ -145,9 +145,12 @@ def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
     hosts.link(up=True)
     # from back_at, not from when link() returns: zenoh may reconnect, and the integrator's
     # presence come back, before the namespace commands that raise the link have returned
-    wait_until(lambda: _integrator(_events(observer, events), True, back_at), 10.0,
+    # 20 s: usually 0.1-0.7 s, but in ~1 run of 10 here zenoh took over 10 s to reconnect
+    wait_until(lambda: _integrator(_events(observer, events), True, back_at), 20.0,
                "the integrator to come back")
-    wait_until(lambda: commanded(at, back_at), 10.0, "the executer to resume")
+    # usually ~4.4 s after the link is back: the robot's node gets the commander's "gone"
+    # only then, holds, and takes it back after a steady flow of commands plus RESUMED_S
+    wait_until(lambda: commanded(at, back_at), 20.0, "the executer to resume")
     states = _states(events)
     # Which command was the last through before the cut is a race; what matters is that
     # from its first hold (within the lease) until the link is back the executer stays
