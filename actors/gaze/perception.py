@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -170,8 +171,8 @@ class HumanHead(Process):
                 cross: np.ndarray | None, now: float) -> tuple[Vec3, Vec3]:
         """The low-pass of the position and of the line of sight; with a ``cross``
         covariance, the line of sight's is in two stages: the covariance, then the line of
-        sight of its rotation. Plain floats for the 3-vectors (they cost
-        less so than in numpy; the same element-wise operations give the same bits)."""
+        sight of its rotation. Plain floats for the 3-vectors (they cost less so than in
+        numpy; the same element-wise operations give the same bits)."""
         x, y, z = position
         tau = self._time_constant()
         if tau <= 0.0 or self._filtered is None:
@@ -187,7 +188,7 @@ class HumanHead(Process):
             # 25% noise a third of its step-to-step jitter (a second-order low-pass)
             half = 1.0 - math.exp(-max(0.0, now - t0) / (0.5 * tau))
             self._cross += half * (cross - self._cross)
-            d = _blend_direction(old, list(_line_of_sight(self._cross)), half)
+            d = _blend_direction(old, _line_of_sight(self._cross), half)
         else:
             d = _blend_direction(old, direction, a)
         self._filtered = (pos, d, now)
@@ -204,7 +205,7 @@ def _line_of_sight(cross: np.ndarray) -> Vec3:
     return (u, v, w)
 
 
-def _blend_direction(old: Vec3, new: list[float], a: float) -> Vec3:
+def _blend_direction(old: Vec3, new: Sequence[float], a: float) -> Vec3:
     """old moved by ``a`` toward new, renormalised. The norm stays numpy's: it is a BLAS dot
     product, whose rounding plain floats do not reproduce."""
     (du, dv, dw), (u, v, w) = old, new
