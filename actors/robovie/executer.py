@@ -25,7 +25,6 @@ from .messages import JointState
 from .model import RobovieModel
 from .safety import EstopMode, SafetyGovernor
 
-GAZE_KEYS = ("x", "y", "z")
 NECK = ("neck_yaw", "neck_pitch", "neck_roll")
 
 
@@ -85,16 +84,23 @@ class RobovieExecuter(Executer):
 
     def _joints_for(self, channel: str, command: Command) -> dict[str, float] | None:
         """Joint targets from a command: a gaze target {x, y, z} on the head, or joint angles."""
-        if channel == self.params.head_channel and all(k in command for k in GAZE_KEYS):
-            try:
-                x, y, z = float(command["x"]), float(command["y"]), float(command["z"])
-            except (TypeError, ValueError):
-                return None
-            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-                return None
-            yaw, pitch, roll = self.kin.neck_angles_for_point(x, y, z)
-            return {NECK[0]: yaw, NECK[1]: pitch, NECK[2]: roll}
+        if self._is_gaze(channel, command):
+            angles = self._gaze_angles(command)
+            return None if angles is None else dict(zip(NECK, angles, strict=True))
         return dict(command)
+
+    def _is_gaze(self, channel: str, command: Command) -> bool:
+        return channel == self._head and "x" in command and "y" in command and "z" in command
+
+    def _gaze_angles(self, command: Command) -> tuple[float, float, float] | None:
+        """The neck angles that look at a gaze target {x, y, z}; None unless finite numbers."""
+        try:
+            x, y, z = float(command["x"]), float(command["y"]), float(command["z"])
+        except (TypeError, ValueError):
+            return None
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            return None
+        return self.kin.neck_angles_for_point(x, y, z)
 
     # --- the cycle -----------------------------------------------------------
     async def execute(self, now: float) -> None:
@@ -111,24 +117,15 @@ class RobovieExecuter(Executer):
 
     def _command(self, now: float, cmd: ChannelCommand) -> None:
         c = cmd.command
-        if cmd.channel == self._head and "x" in c and "y" in c and "z" in c:
-            # ``_joints_for``'s gaze path, its angles handed over by joint index: the inverse
-            # kinematics of finite numbers gives finite floats, so the governor's per-value
-            # checks (name, type, finiteness) cannot fail and are skipped.
-            try:
-                x, y, z = float(c["x"]), float(c["y"]), float(c["z"])
-            except (TypeError, ValueError):
-                self.rejected += 1
-                return
-            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-                self.rejected += 1
-                return
-            if not self.governor.command_joints(now, self._neck,
-                                                self.kin.neck_angles_for_point(x, y, z)):
+        if self._is_gaze(cmd.channel, c):
+            # handed over by joint index: the inverse kinematics of finite numbers gives
+            # finite floats, so the governor's per-value checks (name, type, finiteness)
+            # cannot fail and are skipped
+            angles = self._gaze_angles(c)
+            if angles is None or not self.governor.command_joints(now, self._neck, angles):
                 self.rejected += 1
             return
-        joints = self._joints_for(cmd.channel, c)
-        if joints is None or not self.governor.command(now, joints):
+        if not self.governor.command(now, dict(c)):  # joint angles
             self.rejected += 1
 
     def _publish(self, now: float, mode: str) -> None:

@@ -206,12 +206,8 @@ class SafetyGovernor:
             c = min(max(x, lo[i]), hi[i])
             clamped += c != x
             integrated[i] = c
-        stats = self.stats
-        stats.clamped += clamped
-        stats.accepted += 1  # ``_fresh``, inline
-        if now > self._last_fresh:
-            self._last_fresh = now
-        self._watchdog_tripped = False
+        self.stats.clamped += clamped
+        self._fresh(now)
         return True
 
     def reflex(self, now: float, targets: object, hold_s: float | None = None) -> bool:
