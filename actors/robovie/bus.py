@@ -344,9 +344,7 @@ class _SyncBlock:
         self.offsets = [b + addr for b in self.bases]
         plen = length + 4  # INST + ERROR + data + CRC
         heads = [bytes([*p.HEADER, s, plen & 0xFF, plen >> 8, p.STATUS, 0]) for s in sids]
-        self.head_crcs = [_CRC(h) for h in heads]
-        self._last_datas: tuple[bytes, ...] = ()  # see ``crcs``
-        self._last_crcs: list[int] = []
+        self.crcs = p.PacketCrcs([_CRC(h) for h in heads])
         self._length = length
         # One struct call frames all packets: head, data, CRC per servo.
         self._frame = struct.Struct("<" + f"9s{length}sH" * len(sids)).pack
@@ -360,21 +358,6 @@ class _SyncBlock:
                 fmt += f"{o - at}x{length}s"
                 at = o + length
             self._read = struct.Struct(fmt).unpack_from
-
-    def crcs(self, datas: tuple[bytes, ...]) -> list[int]:
-        """Each packet's CRC, continued from its head's CRC. A servo whose data bytes equal
-        those of the last request has the CRC it had then (a CRC is a function of the
-        bytes): most servos stand still most of the time."""
-        last = self._last_datas
-        if datas == last:
-            return self._last_crcs
-        if len(last) != len(datas):
-            crcs = list(map(_CRC, datas, self.head_crcs))  # equal lengths: one per servo
-        else:
-            crcs = [c if d == was else _CRC(d, h) for d, was, c, h in zip(
-                datas, last, self._last_crcs, self.head_crcs, strict=True)]
-        self._last_datas, self._last_crcs = datas, crcs
-        return crcs
 
     def gather(self, buf: bytearray) -> tuple[bytes, ...]:
         if self._read is not None:

@@ -204,7 +204,7 @@ class SimulatedBusBackend(ExecuterBackend):
         rep = self.master.read_state(now)
         self._cycles += 1
         self._overruns += rep.overrun
-        state = JointState(rep.t_end, self.names, (rep.present_raw - self._zero) * self._dir_rad,
+        state = JointState(rep.t_end, self.names, self.from_raw(rep.present_raw),
                            rep.velocity_raw * self._vel_scale, rep.fresh,
                            self.master.hardware_errors(), self._torque, rep.events)
         self._last = state

@@ -173,11 +173,7 @@ class BusMaster:
         self._heads = tuple(
             bytes([*p.HEADER, s, (STATE_LEN + 4) & 0xFF, (STATE_LEN + 4) >> 8, p.STATUS])
             for s in self.ids)
-        self._head_crcs = [_CRC(h + b"\x00") for h in self._heads]  # CRC up to ERROR = 0
-        # the last fast read's data bytes per servo, and their CRCs (see ``_fast_block``):
-        # empty data, whose CRCs cannot match, to start with
-        self._last_datas: tuple[bytes, ...] = (b"",) * n
-        self._last_crcs: list[int] = [-1] * n
+        self._crcs = p.PacketCrcs([_CRC(h + b"\x00") for h in self._heads])  # up to ERROR = 0
         # Byte images of "all true" / "all false" masks: comparing bytes is cheaper than
         # .all()/.any() on an 11-element array.
         self._true_bytes = bytes([1] * n)
@@ -305,16 +301,7 @@ class BusMaster:
         errs = split[1::4]
         if errs == self._zeros:
             # Head and ERROR are the fixed bytes whose CRC is precomputed: continue from it.
-            # A servo whose data bytes are those of the last read has the CRC it had then
-            # (a CRC is a function of the bytes): most servos stand still most of the time.
-            datas = split[2::4]
-            last = self._last_datas
-            if datas == last:
-                crcs = self._last_crcs
-            else:
-                crcs = [c if d == was else _CRC(d, h) for d, was, c, h in zip(
-                    datas, last, self._last_crcs, self._head_crcs, strict=True)]
-                self._last_datas, self._last_crcs = datas, crcs
+            crcs = self._crcs(split[2::4])
         elif all(e == p.ALERT_BIT or e == 0 for e in errs):
             crcs = [_CRC(rx[a:b]) for a, b in self._spans]
         else:

@@ -121,6 +121,33 @@ class CrcFunction(Protocol):
 crc16_fast: CrcFunction = _CRC.calc
 
 
+class PacketCrcs:
+    """The CRCs of a run of packets whose heads are fixed, each continued from its head's
+    CRC. A packet whose data bytes are those of the last call keeps the CRC it had then (a
+    CRC is a function of the bytes): most servos stand still most of the time, and both
+    sides of the bus check every status packet every cycle."""
+
+    __slots__ = ("_crcs", "_datas", "_heads")
+
+    def __init__(self, head_crcs: Sequence[int]) -> None:
+        self._heads = list(head_crcs)
+        self._datas: Sequence[bytes] = ()
+        self._crcs: list[int] = []
+
+    def __call__(self, datas: Sequence[bytes]) -> list[int]:
+        """One CRC per data, in order (as many datas as heads); the list must not be changed."""
+        last = self._datas
+        if datas == last:
+            return self._crcs
+        if len(last) != len(datas):
+            crcs = list(map(crc16_fast, datas, self._heads))
+        else:
+            crcs = [c if d == was else crc16_fast(d, h) for d, was, c, h in zip(
+                datas, last, self._crcs, self._heads, strict=True)]
+        self._datas, self._crcs = datas, crcs
+        return crcs
+
+
 def stuff(region: bytes) -> bytes:
     # Occurrences of FF FF FD cannot overlap (FD != FF), so replace() is exactly the
     # byte-by-byte rule of the e-manual, done in C.
