@@ -39,7 +39,8 @@ from mcap.records import (
     SummaryOffset,
 )
 
-MAGIC = b"\x89MCAP0\r\n"
+from .mcap_scan import MAGIC
+
 # opcode, record length, channel id, sequence, log time, publish time (31 bytes)
 _MESSAGE = struct.Struct("<BQHIQQ")
 _MESSAGE_FIXED = _MESSAGE.size - 9  # the record's length counts what follows the opcode+length
