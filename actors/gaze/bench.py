@@ -192,6 +192,35 @@ def _timing(acc: dict[str, float], cnt: dict[str, int]) -> Callable[[StepFn], St
     return wrap
 
 
+def _runtime_only(acc: dict[str, int]) -> Callable[[StepFn], StepFn]:
+    """Steps that count themselves and do no work, but Setup's (which creates the others):
+    what the scheduler, supervision and clock cost for the same actors at the same rates."""
+    def wrap(step: StepFn) -> StepFn:
+        async def counted(h: Handle) -> None:
+            acc[h.spec.name] = acc.get(h.spec.name, 0) + 1
+            if h.spec.name == "setup":
+                await step(h)
+
+        return counted
+
+    return wrap
+
+
+def _best_virtual_s(scene: Scenario, duration_s: float, repeats: int,
+                    wrap: Callable[[StepFn], StepFn] | None = None) -> tuple[float, float]:
+    """Best wall and best CPU seconds of ``repeats`` virtual runs of ``duration_s``."""
+    best_wall, best_cpu = math.inf, math.inf
+    for _ in range(repeats):
+        node = _swarm_node(scene, virtual=True)
+        if wrap is not None:
+            node.scheduler.wrap_step(wrap)
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        run_node(node.run, duration_s)
+        best_wall = min(best_wall, time.perf_counter() - wall0)
+        best_cpu = min(best_cpu, time.process_time() - cpu0)
+    return best_wall, best_cpu
+
+
 def bench_gaze(duration_s: float = 60.0, realtime_s: float = 10.0, scenario: int = 1,
                repeats: int = 3) -> dict[str, Any]:
     """The whole gaze swarm (every actor, the integrator, the executer and its servo bus)
@@ -204,16 +233,17 @@ def bench_gaze(duration_s: float = 60.0, realtime_s: float = 10.0, scenario: int
       more run, its steps timed; a step's time includes the handlers its publishes call).
     - ``realtime_cpu_percent``: the same swarm live (real clock) for ``realtime_s``: CPU
       seconds over wall seconds, in % of one core.
+    - ``runtime_only_robot_s_per_wall_s``: the same actors at the same rates with their
+      steps' work removed (Setup's kept), best of ``repeats``: the ceiling the runtime's
+      scheduling, supervision and clock leave for any actors at these rates;
+      ``runtime_only_steps_per_robot_s`` the steps that run took per virtual second, the
+      same as the full swarm's ``steps_per_robot_s`` (its timed run's).
     """
     scene = builtin_scenario(scenario - 1)
     run_node(_swarm_node(scene, virtual=True).run, 2.0)  # warm caches and imports
-    best_wall, best_cpu = math.inf, math.inf
-    for _ in range(repeats):
-        node = _swarm_node(scene, virtual=True)
-        wall0, cpu0 = time.perf_counter(), time.process_time()
-        run_node(node.run, duration_s)
-        best_wall = min(best_wall, time.perf_counter() - wall0)
-        best_cpu = min(best_cpu, time.process_time() - cpu0)
+    best_wall, best_cpu = _best_virtual_s(scene, duration_s, repeats)
+    steps: dict[str, int] = {}
+    floor_wall, _ = _best_virtual_s(scene, duration_s, repeats, _runtime_only(steps))
     acc: dict[str, float] = {}
     cnt: dict[str, int] = {}
     node = _swarm_node(scene, virtual=True)
@@ -230,6 +260,9 @@ def bench_gaze(duration_s: float = 60.0, realtime_s: float = 10.0, scenario: int
         "realtime_cpu_percent": 100.0 * live_cpu / live_wall,
         "robot_s_per_cpu_s": duration_s / best_cpu,
         "robot_s": duration_s,
+        "runtime_only_robot_s_per_wall_s": duration_s / floor_wall,
+        "steps_per_robot_s": sum(cnt.values()) / duration_s,
+        "runtime_only_steps_per_robot_s": sum(steps.values()) / (repeats * duration_s),
         "per_actor_ms_per_robot_s": per_actor,
         "per_actor_us_per_step": {name: 1e6 * acc[name] / cnt[name] for name in per_actor},
     }
