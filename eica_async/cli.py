@@ -106,6 +106,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "clock for the others (eica node --follow-clock)")
     rep.add_argument("--diff", action="store_true", help="report how the outputs differ")
     rep.add_argument("--inputs", nargs="+", default=["sensor"], help="input categories")
+    rep.add_argument("--tolerance", type=float, default=None, metavar="T",
+                     help="also say whether the outputs are equal but for floats at most T "
+                          "apart (|a-b| / max(1, |a|, |b|)): a recording made on another "
+                          "CPU replays within ~1e-9, not bit for bit")
     rep.set_defaults(func=cmd_replay)
 
     bench = sub.add_parser("bench", help="benchmarks that print figures")
@@ -318,13 +322,19 @@ def cmd_record(args: argparse.Namespace) -> int:
             tg.cancel_scope.cancel()
         return n
 
-    count = runner.run(main)
+    try:
+        count = runner.run(main)
+    except BaseException as exc:
+        if os.path.exists(args.out) and not isinstance(exc, KeyboardInterrupt):
+            print(f"eica: {args.out} keeps what was recorded before the error "
+                  "(its end metadata says outcome = failed)", file=sys.stderr)
+        raise
     print(json.dumps({"out": args.out, "messages": count}))
     return 0
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .sessions import diff_report, identical, replay
+    from .sessions import diff_report, equivalent, identical, replay
 
     registry = ComponentRegistry.with_plugins()
     config = load_config(args.config, registry)
@@ -337,8 +347,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.diff:
         print(diff_report(result))
     else:
-        print(json.dumps({"inputs": result.inputs, "outputs": len(result.outputs),
-                          "identical": identical(result)}))
+        summary = {"inputs": result.inputs, "outputs": len(result.outputs),
+                   "identical": identical(result)}
+        if args.tolerance is not None:
+            summary["within_tolerance"] = equivalent(result, args.tolerance)
+        print(json.dumps(summary))
     return 0
 
 
@@ -363,15 +376,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     configure_logging(args.log_level, args.log_json)
     try:
         code: int = args.func(args)
-    except EscalationError as exc:
-        print(f"eica: escalation: {exc}", file=sys.stderr)
-        return 1
     except EicaError as exc:
-        print(f"eica: {exc}", file=sys.stderr)
-        return 2
+        return _report([exc])
+    except BaseExceptionGroup as group:  # an actor's error, through the task groups
+        errors = _leaves(group)
+        if not all(isinstance(e, EicaError) for e in errors):
+            raise
+        return _report(errors)
     except KeyboardInterrupt:
         return 0
     return code
+
+
+def _leaves(exc: BaseException) -> list[BaseException]:
+    if isinstance(exc, BaseExceptionGroup):
+        return [leaf for sub in exc.exceptions for leaf in _leaves(sub)]
+    return [exc]
+
+
+def _report(errors: Sequence[BaseException]) -> int:
+    """Our errors as one line each, not a traceback: 1 for an escalation, else 2."""
+    for text in dict.fromkeys(
+            f"escalation: {e}" if isinstance(e, EscalationError) else str(e) for e in errors):
+        print(f"eica: {text}", file=sys.stderr)
+    return 1 if any(isinstance(e, EscalationError) for e in errors) else 2
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from .closeness import difference
 from .codec import Codec
 from .config import ActorSpec, SwarmConfig
 from .kinds import Process
@@ -103,6 +104,9 @@ class TopicDiff:
     replayed: int
     differing: int
     first_divergence_s: float | None
+    #: the largest float difference (``closeness.difference``) of the differing messages;
+    #: None: they differ in more than floats (times, counts, other values)
+    float_difference: float | None = 0.0
     max_angle_deg: float | None = None
     angle_series: list[tuple[float, float]] = dataclasses.field(default_factory=list)
 
@@ -126,6 +130,7 @@ def diff(recorded: list[Entry], replayed: list[Entry], codec: Codec) -> list[Top
             first = (a if len(a) > len(b) else b)[len(pairs)].t_ns
         d = TopicDiff(key, len(a), len(b), differing, None if first is None else first / 1e9)
         if differing:
+            d.float_difference = _float_difference(a, b, pairs, codec)
             _angles(d, pairs, codec)
         out.append(d)
     return out
@@ -136,6 +141,22 @@ def _by_key(entries: list[Entry]) -> dict[str, list[Entry]]:
     for e in entries:
         out[e.key].append(e)
     return out
+
+
+def _float_difference(a: list[Entry], b: list[Entry], pairs: list[tuple[Entry, Entry]],
+                      codec: Codec) -> float | None:
+    if len(a) != len(b):
+        return None
+    worst = 0.0
+    for x, y in pairs:
+        if x.data == y.data and x.t_ns == y.t_ns:
+            continue
+        gap = difference(codec.decode(x.data), codec.decode(y.data)) \
+            if x.t_ns == y.t_ns else None
+        if gap is None:
+            return None
+        worst = max(worst, gap)
+    return worst
 
 
 def _angles(d: TopicDiff, pairs: list[tuple[Entry, Entry]], codec: Codec) -> None:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import anyio
+import structlog
 
 from .clock import FollowedClock, RealClock
 from .codec import Codec
@@ -29,6 +30,8 @@ from .registry import ComponentRegistry
 from .replay import InputKeys, TopicDiff, diff, input_patterns, replay_config
 from .swarm import make_node, make_transport
 
+log = structlog.get_logger("eica.sessions")
+
 
 def _codec() -> Codec:
     return Codec(MessageRegistry.with_plugins())
@@ -37,16 +40,25 @@ def _codec() -> Codec:
 async def record(config: SwarmConfig, registry: ComponentRegistry, out: str | Path,
                  duration: float | None, virtual: bool | None, *,
                  json_topics: Sequence[str] = ()) -> int:
-    """Run the swarm and write every message on its bus; returns how many."""
+    """Run the swarm and write every message on its bus; returns how many.
+
+    The file is a valid recording whatever happens: its end metadata's ``outcome`` says
+    whether the run ``completed``, was ``stopped`` (cancelled: Ctrl-C, SIGTERM) or
+    ``failed`` (what came before the error is kept, for the post-mortem)."""
     node = make_node(config, virtual=virtual, registry=registry)
     meta = {**_config_metadata(config), "clock": "virtual" if node.clock.virtual else "real"}
     recorder = Recorder(out, node.transport, node.clock, _codec(), meta,
                         json_topics=json_topics)
     start = node.clock.now()
+    outcome = "failed"
     try:
         await node.run(duration)
+        outcome = "completed"
+    except anyio.get_cancelled_exc_class():
+        outcome = "stopped"
+        raise
     finally:
-        recorder.close({"duration_s": repr(node.clock.now() - start)})
+        recorder.close({"duration_s": repr(node.clock.now() - start), "outcome": outcome})
     return recorder.count
 
 
@@ -111,6 +123,9 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
     """
     codec = _codec()
     entries, meta = read_entries(path)
+    if meta.get("outcome") == "failed":
+        log.warning("recording.failed_run", file=str(path),
+                    hint="the recorded run ended in an error; its outputs stop there")
     patterns = input_patterns(config, categories)
     keys = InputKeys(patterns)
     # Only the inputs are decoded: outputs are compared as bytes (MCAP's CRCs check them).
@@ -159,6 +174,15 @@ def identical(r: Replayed) -> bool:
         (e.key, e.t_ns, e.data) for e in r.outputs]
 
 
+def equivalent(r: Replayed, tolerance: float) -> bool:
+    """Identical but for floats at most ``tolerance`` apart (``closeness.difference``):
+    the check for a replay on another machine than the recorder's."""
+    if identical(r):
+        return True
+    gaps = [t.float_difference for t in diff(r.recorded_outputs, r.outputs, _codec())]
+    return all(g is not None and g <= tolerance for g in gaps)
+
+
 def diff_summary(r: Replayed, *, series_hz: float = 10.0) -> dict[str, Any]:
     """How the replay's outputs differ from the recorded ones, per topic.
 
@@ -179,7 +203,9 @@ def diff_summary(r: Replayed, *, series_hz: float = 10.0) -> dict[str, Any]:
         category = t["key"].split("/")[2]
         by_category.setdefault(category, {"first_divergence_s": t["first_divergence_s"],
                                           "topic": t["key"]})
+    gaps = [t["float_difference"] for t in changed]
     return {"identical": not changed, "first_divergence_s": first,
+            "max_float_difference": None if None in gaps else max(gaps, default=0.0),
             "first_divergence_topic": first_topic, "by_category": by_category,
             "topics": len(topics), "unchanged": len(topics) - len(changed),
             "changed": changed}

@@ -29,7 +29,7 @@ from eica_async import ComponentRegistry
 from eica_async.config import SwarmConfig
 from eica_async.messages import Message
 from eica_async.runner import run
-from eica_async.sessions import Replayed, diff_summary, identical, replay
+from eica_async.sessions import Replayed, diff_summary, equivalent, identical, replay
 
 from .golden import GOLDEN, golden_config
 
@@ -46,6 +46,10 @@ class ReplayOutcome:
     @property
     def identical(self) -> bool:
         return identical(self.replayed)
+
+    def within(self, tolerance: float) -> bool:
+        """Identical but for floats at most ``tolerance`` apart (``sessions.equivalent``)."""
+        return equivalent(self.replayed, tolerance)
 
     def messages(self, topic: str) -> list[Message]:
         """The replay's decoded messages on ``topic`` (``"state/head_pose"``...)."""

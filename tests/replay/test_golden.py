@@ -13,6 +13,10 @@ from .conftest import ReplayThrough
 from .golden import GOLDEN
 
 REGENERATE = "regenerate after an intended change: .venv/bin/python tests/data/make_golden.py"
+# Bit for bit on a CPU like the recorder's; on another, numpy's SIMD kernels (AVX2 against
+# AVX-512) round the last bits differently: measured 9e-16 at most over the gaze golden's
+# outputs (`eica replay --diff`: max_float_difference), with every other value the same.
+FLOAT_TOLERANCE = 1e-9
 
 
 @pytest.mark.parametrize("name", sorted(GOLDEN))
@@ -31,8 +35,8 @@ def test_golden_is_small_valid_mcap(name: str) -> None:
 def test_golden_replays_identically_in_virtual_time(name: str,
                                                     replay_through: ReplayThrough) -> None:
     out = replay_through(name)
-    assert out.identical, f"{name}: outputs changed ({out.diff()['first_divergence_topic']} "\
-                          f"first); {REGENERATE}"
+    assert out.identical or out.within(FLOAT_TOLERANCE), \
+        f"{name}: outputs changed ({out.diff()['first_divergence_topic']} first); {REGENERATE}"
 
 
 def test_gaze_golden_outputs(replay_through: ReplayThrough) -> None:
