@@ -46,6 +46,7 @@ from .messages import (
     message,
 )
 from .node import Node
+from .paths import ConfigPath, FileOrName
 from .registry import ComponentRegistry
 from .topics import Category, QoS
 from .transport import Transport, TransportStats
@@ -70,6 +71,7 @@ __all__ = [
     "Command",
     "ComponentRegistry",
     "ConfigError",
+    "ConfigPath",
     "CreateComponent",
     "DropComponent",
     "EStop",
@@ -77,6 +79,7 @@ __all__ = [
     "EicaError",
     "EscalationError",
     "Executer",
+    "FileOrName",
     "FollowedClock",
     "IntegratorTrace",
     "Kind",

@@ -122,26 +122,28 @@ def load_config(path: str | Path, registry: ComponentRegistry | None = None) -> 
         raise ConfigError(file, "<file>", "an existing file", "not found") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(file, "<file>", "valid TOML", str(exc)) from None
+    return config_from_mapping(_extended(Path(path), data, ()), file, registry)
+
+
+def _extended(path: Path, data: dict[str, Any], seen: tuple[Path, ...]) -> dict[str, Any]:
+    """``data``, read from ``path``, on top of its ``extends`` chain (relative to ``path``)."""
     base = data.pop("extends", None)
-    if base is not None:
-        if not isinstance(base, str):
-            raise ConfigError(file, "extends", "the path of a base config", base)
-        parent = Path(path).parent / base
-        if parent.resolve() == Path(path).resolve():
-            raise ConfigError(file, "extends", "another file", base)
-        data = merge(_raw(parent, file), data)
-    return config_from_mapping(data, file, registry)
-
-
-def _raw(path: Path, child: str) -> dict[str, Any]:
-    """A base config's tables (its own ``extends`` resolved), for ``extends``."""
+    if base is None:
+        return data
+    file = str(path)
+    if not isinstance(base, str):
+        raise ConfigError(file, "extends", "the path of a base config", base)
+    parent = path.parent / base
+    chain = (*seen, path.resolve())
+    if parent.resolve() in chain:
+        raise ConfigError(file, "extends", "a base that does not extend this file again",
+                          " -> ".join(p.name for p in (*chain, parent)))
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+        with open(parent, "rb") as fh:
+            parent_data = tomllib.load(fh)
     except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(child, "extends", "a readable TOML file", f"{path}: {exc}") from None
-    base = data.pop("extends", None)
-    return merge(_raw(path.parent / base, str(path)), data) if isinstance(base, str) else data
+        raise ConfigError(file, "extends", "a readable TOML file", f"{parent}: {exc}") from None
+    return merge(_extended(parent, parent_data, chain), data)
 
 
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:

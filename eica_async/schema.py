@@ -2,7 +2,9 @@
 
 Every error names the file, the key path (``actors[2].params.gain``) and what
 was expected. Supported field types: bool, int, float (ints accepted), str,
-Literal[...], X | None, tuple[X, ...], dict[str, X], nested dataclasses, Any.
+Literal[...], X | None, tuple[X, ...], dict[str, X], nested dataclasses, Any, and
+``paths.ConfigPath`` (an existing file, a relative path read from the config's folder)
+and ``paths.FileOrName`` (that, or a name like ``builtin:1``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from collections.abc import Mapping
 from typing import Any, TypeVar
 
 from .errors import ConfigError, EicaError
+from .paths import ConfigPath, FileOrName, resolve, resolve_file_or_name
 
 T = TypeVar("T")
 
@@ -90,6 +93,10 @@ def _tuple(args: tuple[Any, ...], value: Any, file: str, path: str) -> tuple[Any
 
 
 def _scalar(hint: Any, value: Any, file: str, path: str) -> Any:
+    if hint is ConfigPath or hint is FileOrName:
+        if not isinstance(value, str):
+            raise ConfigError(file, path, "the path of a file (a string)", value)
+        return (resolve if hint is ConfigPath else resolve_file_or_name)(value, file, path)
     if hint is float:
         number = isinstance(value, int | float) and not isinstance(value, bool)
         if not number or not math.isfinite(value):

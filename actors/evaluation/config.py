@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from eica_async.errors import ConfigError, require
+from eica_async.paths import ConfigPath
 from eica_async.schema import build
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -49,8 +50,8 @@ class Protocol:
 class _Run:
     """The file's ``[run]`` table."""
 
-    gaze_config: str
-    scenario_config: str
+    gaze_config: ConfigPath  # relative: read from the evaluation config's folder
+    scenario_config: ConfigPath
     metrics_rate_hz: float
     noise_seed_base: int
     fig3_scenario: int
@@ -95,7 +96,7 @@ def load_evaluation_config(path: str | Path = DEFAULT_CONFIG) -> EvaluationConfi
     f = build(_File, t, file, "")
     _check_behaviours(f, file)
     run = f.run
-    cfg = EvaluationConfig(file, _path(run.gaze_config), _path(run.scenario_config),
+    cfg = EvaluationConfig(file, Path(run.gaze_config), Path(run.scenario_config),
                            run.metrics_rate_hz, run.noise_seed_base, run.fig3_scenario,
                            f.reference, f.paper, f.goals, f.protocol)
     _check_disjoint(cfg.protocol, file)
@@ -120,7 +121,3 @@ def _check_disjoint(p: Protocol, file: str) -> None:
         raise ConfigError(file, "protocol.calibration_seeds",
                           "seeds disjoint from reported_seeds and heldout_seeds", sorted(shared))
 
-
-def _path(text: str) -> Path:
-    p = Path(text)
-    return p if p.is_absolute() else ROOT / p

@@ -13,8 +13,8 @@ import numpy as np
 
 from actors.robovie.kinematics import HeadKinematics
 from actors.robovie.messages import JointState
-from actors.robovie.model import RobovieModel
-from eica_async import ArraySample, Category, Process, Sample
+from actors.robovie.model import DEFAULT_MODEL, RobovieModel
+from eica_async import ArraySample, Category, ConfigPath, Process, Sample
 
 from .confirming import NodDetector, NodParams
 from .gazefocus import GazeFocusParams, gaze_focus
@@ -232,7 +232,7 @@ def _mean_head(frames: list[MarkerFrame]) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class RobotHeadParams:
-    model: str = "configs/robovie2.toml"
+    model: ConfigPath = DEFAULT_MODEL
 
 
 class RobotHead(Process):

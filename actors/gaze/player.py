@@ -18,15 +18,18 @@ import numpy as np
 
 from actors.scenario import Scenario, builtin_scenario, noisy_copy, read_scenario
 from actors.scenario.generator import generate_for_seed
-from eica_async import ArraySample, Category, Process
+from eica_async import ArraySample, Category, ConfigError, FileOrName, Process
 
 from .messages import Annotation, MarkerFrame, SoundBlock
+
+DEFAULT_SOURCE = FileOrName("builtin:1")
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class PlayerParams:
-    #: "builtin:K" (1..6), "seed:N" (a synthetic explainer from seed N), or an MCAP file path
-    source: str = "builtin:1"
+    #: "builtin:K" (1..6), "seed:N" (a synthetic explainer from seed N), or an MCAP file
+    #: (a relative path is read from the config's folder)
+    source: FileOrName = DEFAULT_SOURCE
     #: error level of added marker noise (0 = the scenario as it is), and its seed
     noise_level: float = 0.0
     noise_seed: int = 0
@@ -52,6 +55,13 @@ class ScenarioPlayer(Process):
     Params: ClassVar[type[Any]] = PlayerParams
     base_rate_hz: ClassVar[float] = 460.0
     replay_source: ClassVar[bool] = True
+
+    @classmethod
+    def check_params(cls, params: Any, registry: Any, file: str, path: str) -> None:
+        kind, colon, arg = params.source.partition(":")
+        if colon and (kind not in ("builtin", "seed") or not arg.isdigit()):
+            raise ConfigError(file, f"{path}.source", "builtin:K, seed:N or a scenario file",
+                              params.source)
 
     async def on_start(self) -> None:
         p: PlayerParams = self.params

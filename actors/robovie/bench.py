@@ -137,7 +137,7 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
     """p99 µs, real clock, through the executer ACTOR: from its step taking a head command
     (a gaze target) off its input stream to that cycle's sync-write packet reaching the
     simulated bus (IK, safety governor, goal conversion, packet encoding and CRC, link)."""
-    from eica_async import ActorContext, Category, ChannelCommand
+    from eica_async import ActorContext, Category, ChannelCommand, ConfigPath
     from eica_async.bus import Bus
     from eica_async.clock import VirtualClock
     from transports.inproc import InProcTransport
@@ -148,7 +148,8 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
     bus = Bus(InProcTransport(), "robovie")
     ctx = ActorContext("executer", "bench", "motion", clock, bus, np.random.default_rng(0),
                        lambda: None)
-    params = RobovieExecuterParams() if config is None else RobovieExecuterParams(model=config)
+    params = (RobovieExecuterParams() if config is None  # a command-line path: as given
+              else RobovieExecuterParams(model=ConfigPath(config)))
     ex = RobovieExecuter(ctx, params)
     _run_sync(ex.on_start())
     sim = ex.backend.bus  # type: ignore[attr-defined]

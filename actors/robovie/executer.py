@@ -15,14 +15,23 @@ import math
 from typing import Any, ClassVar
 
 from actors.gaze.messages import HeadPose
-from eica_async import Category, ChannelCommand, EStop, EStopReset, Executer, ReflexAction, SafeStop
+from eica_async import (
+    Category,
+    ChannelCommand,
+    ConfigPath,
+    EStop,
+    EStopReset,
+    Executer,
+    ReflexAction,
+    SafeStop,
+)
 from eica_async.messages import Command
 
 from .hal import ExecuterBackend, SimulatedBusBackend, StopMode
 from .hal import JointState as BusState
 from .kinematics import HeadKinematics
 from .messages import JointState
-from .model import RobovieModel
+from .model import DEFAULT_MODEL, RobovieModel
 from .safety import EstopMode, SafetyGovernor
 
 NECK = ("neck_yaw", "neck_pitch", "neck_roll")
@@ -30,7 +39,7 @@ NECK = ("neck_yaw", "neck_pitch", "neck_roll")
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class RobovieExecuterParams:
-    model: str = "configs/robovie2.toml"
+    model: ConfigPath = DEFAULT_MODEL
     #: s without a fresh command before the robot holds its position
     watchdog_s: float = 0.2
     #: what a latched e-stop does: "hold" every servo, or "torque_off"

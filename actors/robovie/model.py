@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from eica_async.errors import ConfigError, require
+from eica_async.paths import ConfigPath
 from eica_async.schema import build
 
 from .faults import FaultConfig
@@ -43,6 +44,7 @@ RAD_S_PER_VELOCITY_UNIT = 0.229 * 2.0 * math.pi / 60.0  # "Present Velocity" uni
 VALID_BAUDS = (9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000)
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "robovie2.toml"
+DEFAULT_MODEL = ConfigPath(str(DEFAULT_CONFIG))  # the default of the actors' `model` parameter
 
 
 @dataclass(frozen=True, slots=True)

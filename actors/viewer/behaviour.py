@@ -16,23 +16,22 @@ from actors.gaze.player import PlayerParams, load_source
 from actors.scenario import Scenario, Tolerances, behaviour_metrics, human_pose_at
 from actors.scenario import load_config as load_scenario_config
 from eica_async.config import SwarmConfig
+from eica_async.schema import build
 
 from .errors import ViewerError
 from .outputs import HeadSeries
 
 PLAYER_KIND = "gaze.scenario_player"
-DEFAULT_SOURCE = PlayerParams().source
 SCENARIO_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "scenario.toml"
 
 
 def scenario_of(config: SwarmConfig) -> Scenario:
     """The scenario the config's player plays (its ``scenario`` object or ``source``)."""
-    for spec in config.actors:
+    for i, spec in enumerate(config.actors):
         if spec.kind == PLAYER_KIND:
-            given = spec.params.get("scenario")
-            if given is not None:
-                return given  # type: ignore[no-any-return]
-            return load_source(str(spec.params.get("source", DEFAULT_SOURCE)))
+            # built as the node builds it, so a relative source is the config's
+            params = build(PlayerParams, spec.params, config.file, f"actors[{i}].params")
+            return params.scenario if params.scenario is not None else load_source(params.source)
     raise ViewerError(f"{config.file}: no {PLAYER_KIND} actor, so no scenario to compare with")
 
 

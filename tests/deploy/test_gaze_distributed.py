@@ -30,7 +30,6 @@ def _configs(tmp: Path, endpoint: str) -> Path:
     write_scenario(scene, scripted([(0.0, "robot"), (TURN_S, "knob")], LENGTH_S))
     base = (ROOT / "configs" / "gaze.toml").read_text(encoding="utf-8")
     base = base.replace('source = "builtin:1"', f'source = "{scene}"')
-    base = base.replace('"configs/robovie2.toml"', f'"{ROOT / "configs" / "robovie2.toml"}"')
     (tmp / "gaze.toml").write_text(base, encoding="utf-8")
     dist = (ROOT / "configs" / "gaze-distributed.toml").read_text(encoding="utf-8")
     path = tmp / "gaze-distributed.toml"

@@ -33,10 +33,8 @@ def test_gaze_replay_over_zenoh_keeps_the_behaviour(router: str, tmp_path: Path,
     recording = tmp_path / "gaze.mcap"
     run(record, load_config(ROOT / "configs" / "gaze.toml", REGISTRY), REGISTRY, recording,
         SECONDS, True)
-    (tmp_path / "gaze.toml").write_text(
-        (ROOT / "configs" / "gaze.toml").read_text(encoding="utf-8").replace(
-            '"configs/robovie2.toml"', f'"{ROOT / "configs" / "robovie2.toml"}"'),
-        encoding="utf-8")
+    (tmp_path / "gaze.toml").write_text((ROOT / "configs" / "gaze.toml").read_text("utf-8"),
+                                        encoding="utf-8")
     path = _on(ROOT / "configs" / "gaze-distributed.toml", router, tmp_path)
     config = load_config(path, REGISTRY)
     here = next(a.group for a in config.actors if a.kind == "gaze.scenario_player")

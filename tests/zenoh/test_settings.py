@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -25,26 +26,36 @@ def test_defaults_are_loopback_peer_without_multicast() -> None:
     assert zget(s, "scouting/multicast/enabled") is False
 
 
-def test_a_full_table_maps_to_zenoh_keys() -> None:
+@pytest.fixture
+def certs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Empty stand-ins for the certificate files (settings check that they exist), in the
+    working directory, where a config that is not a file reads relative paths from."""
+    for name in ("ca.pem", "c.pem", "n.pem", "n.key"):
+        (tmp_path / name).write_text("")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_a_full_table_maps_to_zenoh_keys(certs: Path) -> None:
+    ca, cert, key = (str(certs / n) for n in ("ca.pem", "n.pem", "n.key"))
     s = ZenohSettings.from_mapping({
         "mode": "client", "connect": ["tls/robot.local:7447"], "listen": [],
         "multicast_scouting": True, "lease_ms": 1000, "keep_alive": 4,
-        "tls": {"root_ca": "/certs/ca.pem", "certificate": "/certs/n.pem",
-                "private_key": "/certs/n.key", "mutual": True},
+        "tls": {"root_ca": ca, "certificate": cert, "private_key": key, "mutual": True},
         "access_control": {"enabled": True, "default_permission": "deny", "rules": [],
                            "subjects": [], "policies": []},
         "handoff": {"sensor": 64},
         "extra": {"transport/unicast/lowlatency": False},
     }, "node.toml")
-    assert s.tls == TlsSettings("/certs/ca.pem", "/certs/n.pem", "/certs/n.key", mutual=True)
+    assert s.tls == TlsSettings(ca, cert, key, mutual=True)
     assert s.handoff == HandoffSizes(sensor=64)
     assert zget(s, "mode") == "client"
     assert zget(s, "transport/link/tx/lease") == 1000
     tls = zget(s, "transport/link/tls")
     assert isinstance(tls, dict)
-    assert tls["root_ca_certificate"] == "/certs/ca.pem"
-    assert tls["listen_certificate"] == tls["connect_certificate"] == "/certs/n.pem"
-    assert tls["listen_private_key"] == tls["connect_private_key"] == "/certs/n.key"
+    assert tls["root_ca_certificate"] == ca
+    assert tls["listen_certificate"] == tls["connect_certificate"] == cert
+    assert tls["listen_private_key"] == tls["connect_private_key"] == key
     assert tls["enable_mtls"] is True
     acl = zget(s, "access_control")
     assert isinstance(acl, dict) and acl["enabled"] is True
@@ -61,6 +72,8 @@ def test_a_full_table_maps_to_zenoh_keys() -> None:
      "together"),
     ({"tls": {"root_ca": "ca.pem", "mutual": True}}, "transport.zenoh.tls.certificate",
      "mutual"),
+    ({"tls": {"root_ca": "no-such-ca.pem"}}, "transport.zenoh.tls.root_ca",
+     "an existing file (a relative path is read from"),
     ({"handoff": {"sensor": -1}}, "transport.zenoh.handoff.sensor", "a positive integer"),
     ({"handoff": {"video": 3}}, "transport.zenoh.handoff.video", "a known key"),
     ({"lease": 1000}, "transport.zenoh.lease", "a known key"),
@@ -68,7 +81,7 @@ def test_a_full_table_maps_to_zenoh_keys() -> None:
      "a configuration zenoh accepts"),
 ])
 def test_errors_name_the_file_the_key_and_what_was_expected(
-        table: dict[str, object], key: str, expected: str) -> None:
+        table: dict[str, object], key: str, expected: str, certs: Path) -> None:
     with pytest.raises(ConfigError) as err:
         ZenohSettings.from_mapping(table, "configs/two.toml")
     assert err.value.file == "configs/two.toml"
@@ -80,3 +93,15 @@ def test_errors_name_the_file_the_key_and_what_was_expected(
 def test_key_prefix_is_used_in_errors() -> None:
     with pytest.raises(ConfigError, match=r"groups\.arm\.zenoh\.mode"):
         ZenohSettings.from_mapping({"mode": 3}, "x.toml", "groups.arm.zenoh")
+
+
+def test_relative_certificate_paths_are_read_from_the_config_folder(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    folder = tmp_path / "robot"
+    (folder / "certs").mkdir(parents=True)
+    (folder / "certs" / "ca.pem").write_text("")
+    config = folder / "node.toml"
+    config.write_text("")
+    monkeypatch.chdir(tmp_path)  # not the config's folder
+    s = ZenohSettings.from_mapping({"tls": {"root_ca": "certs/ca.pem"}}, str(config))
+    assert s.tls is not None and s.tls.root_ca == str(folder / "certs" / "ca.pem")

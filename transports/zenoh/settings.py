@@ -16,6 +16,7 @@ from typing import Any
 import zenoh
 
 from eica_async.errors import ConfigError, TransportError
+from eica_async.paths import resolve
 from eica_async.topics import QoS
 
 MODES = ("peer", "client", "router")
@@ -141,13 +142,13 @@ def _tls(data: Mapping[str, Any] | None, file: str, prefix: str) -> TlsSettings 
     if data is None:
         return None
     reader = _Reader(data, file, prefix)
-    root_ca = reader.string("root_ca", None)
+    root_ca = reader.path("root_ca")
     if root_ca is None:
         raise ConfigError(file, f"{prefix}.root_ca", "the path of the root CA certificate (PEM)")
     tls = TlsSettings(
         root_ca=root_ca,
-        certificate=reader.string("certificate", None),
-        private_key=reader.string("private_key", None),
+        certificate=reader.path("certificate"),
+        private_key=reader.path("private_key"),
         mutual=reader.boolean("mutual", False),
         verify_name_on_connect=reader.boolean("verify_name_on_connect", True),
     )
@@ -231,6 +232,11 @@ class _Reader:
         if not isinstance(value, str) or not value:
             raise self._fail(key, "a non-empty string", value)
         return value
+
+    def path(self, key: str) -> str | None:
+        """An existing file; a relative path is read from the config's folder."""
+        value = self.string(key, None)
+        return None if value is None else resolve(value, self.file, f"{self.prefix}.{key}")
 
     def boolean(self, key: str, default: bool) -> bool:
         value = self._get(key)
