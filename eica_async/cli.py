@@ -7,6 +7,7 @@ its sub-commands and sets ``func=handler`` (``handler(args) -> int``) on them.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import os
@@ -85,6 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec = sub.add_parser("record", help="run a swarm and record every bus message as MCAP")
     rec.add_argument("config")
     rec.add_argument("--out", required=True)
+    rec.add_argument("--overwrite", action="store_true",
+                     help="replace --out if it exists (without it, an existing file is kept "
+                          "and nothing runs)")
     rec.add_argument("--virtual", action="store_true")
     rec.add_argument("--duration", type=float, default=None)
     rec.add_argument("--remote", action="store_true",
@@ -294,8 +298,11 @@ FOXGLOVE_JSON_DEFAULT = ("state", "percept", "trace", "command", "reflex")
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    from .recording import end_summary
     from .sessions import record, record_remote
 
+    if os.path.exists(args.out) and not args.overwrite:
+        raise EicaError(f"{args.out} exists: give another --out, or --overwrite to replace it")
     registry = ComponentRegistry.with_plugins()
     config = load_config(args.config, registry)
     json_topics: list[str] = []
@@ -311,25 +318,29 @@ def cmd_record(args: argparse.Namespace) -> int:
     elif (args.virtual or config.clock.mode == "virtual") and args.duration is None:
         raise EicaError("a virtual-time recording needs --duration")
 
-    async def main() -> int:
+    async def main() -> None:
         async with anyio.create_task_group() as tg:
             await tg.start(runner.cancel_on_signals, tg.cancel_scope)
             if args.remote:
-                n = await record_remote(config, args.out, args.duration, json_topics=json_topics)
+                await record_remote(config, args.out, args.duration, json_topics=json_topics)
             else:
-                n = await record(config, registry, args.out, args.duration,
-                                 True if args.virtual else None, json_topics=json_topics)
+                await record(config, registry, args.out, args.duration,
+                             True if args.virtual else None, json_topics=json_topics)
             tg.cancel_scope.cancel()
-        return n
 
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with contextlib.suppress(FileNotFoundError):
+        os.remove(args.out)  # --overwrite: a file left now is this run's
     try:
-        count = runner.run(main)
+        runner.run(main)
     except BaseException as exc:
         if os.path.exists(args.out) and not isinstance(exc, KeyboardInterrupt):
             print(f"eica: {args.out} keeps what was recorded before the error "
                   "(its end metadata says outcome = failed)", file=sys.stderr)
         raise
-    print(json.dumps({"out": args.out, "messages": count}))
+    # the file's own account: a run stopped by a signal returns no count
+    count, end = end_summary(args.out)
+    print(json.dumps({"out": args.out, "messages": count, "outcome": end.get("outcome")}))
     return 0
 
 

@@ -223,6 +223,21 @@ def _version() -> str:
         return "unknown"
 
 
+def end_summary(path: str | Path) -> tuple[int | None, dict[str, str]]:
+    """A closed recording's message count and end metadata, from its summary section
+    alone (cheap: nothing else of the file is read); (None, {}) when it has none."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        count = None if summary is None or summary.statistics is None else \
+            summary.statistics.message_count
+        end = next((dict(m.metadata) for m in reader.iter_metadata()
+                    if m.name == METADATA + ".end"), {})
+    return count, end
+
+
 def read_entries(path: str | Path) -> tuple[list[Entry], dict[str, str]]:
     """Every message of a recording in publish order, and its metadata.
 

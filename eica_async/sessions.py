@@ -50,16 +50,27 @@ async def record(config: SwarmConfig, registry: ComponentRegistry, out: str | Pa
     recorder = Recorder(out, node.transport, node.clock, _codec(), meta,
                         json_topics=json_topics)
     start = node.clock.now()
-    outcome = "failed"
+    outcome = Outcome()
     try:
-        await node.run(duration)
-        outcome = "completed"
-    except anyio.get_cancelled_exc_class():
-        outcome = "stopped"
-        raise
+        with outcome:
+            await node.run(duration)
     finally:
-        recorder.close({"duration_s": repr(node.clock.now() - start), "outcome": outcome})
+        recorder.close({"duration_s": repr(node.clock.now() - start), "outcome": outcome.value})
     return recorder.count
+
+
+class Outcome:
+    """How the ``with`` block ended, for a recording's end metadata: ``completed``,
+    ``stopped`` (cancelled: Ctrl-C, SIGTERM, a caller's deadline) or ``failed``."""
+
+    value = "failed"
+
+    def __enter__(self) -> Outcome:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, *_: object) -> None:
+        cancelled = kind is not None and issubclass(kind, anyio.get_cancelled_exc_class())
+        self.value = "completed" if kind is None else "stopped" if cancelled else "failed"
 
 
 async def record_remote(config: SwarmConfig, out: str | Path, duration: float | None, *,
@@ -77,13 +88,16 @@ async def record_remote(config: SwarmConfig, out: str | Path, duration: float | 
     recorder = Recorder(out, transport, clock, codec, meta, json_topics=json_topics)
     if started is not None:
         started.set()
+    outcome = Outcome()
     try:
-        if duration is None:
-            await anyio.sleep_forever()
-        else:
-            await clock.sleep_until(recorder.origin + duration)
+        with outcome:
+            if duration is None:
+                await anyio.sleep_forever()
+            else:
+                await clock.sleep_until(recorder.origin + duration)
     finally:
-        recorder.close({"duration_s": repr(clock.now() - recorder.origin)})
+        recorder.close({"duration_s": repr(clock.now() - recorder.origin),
+                        "outcome": outcome.value})
         with anyio.CancelScope(shield=True), anyio.move_on_after(1.0):
             await transport.aclose()
     return recorder.count

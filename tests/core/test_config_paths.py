@@ -116,23 +116,3 @@ def test_the_gaze_swarm_records_from_any_directory(tmp_path: Path) -> None:
 
     entries, meta = read_entries(tmp_path / "g.mcap")
     assert entries and meta["outcome"] == "completed"
-
-
-def test_an_error_inside_the_run_is_one_line_and_the_recording_says_it_failed(
-        tmp_path: Path) -> None:
-    text = (ROOT / "configs" / "gaze.toml").read_text(encoding="utf-8")
-    bad = tmp_path / "bad.toml"
-    # a scenario file that exists at load but is no recording: the player fails at start
-    (tmp_path / "scene.mcap").write_bytes(b"not an mcap file")
-    bad.write_text(text.replace('source = "builtin:1"', 'source = "scene.mcap"'), "utf-8")
-    out = subprocess.run(
-        [sys.executable, "-m", "eica_async.cli", "record", str(bad), "--out", "g.mcap",
-         "--virtual", "--duration", "1"],
-        cwd=tmp_path, capture_output=True, text=True, timeout=120, check=False)
-    assert out.returncode == 2, out.stderr
-    assert "Traceback" not in out.stderr and "scene.mcap" in out.stderr
-    assert "g.mcap keeps what was recorded before the error" in out.stderr
-    from eica_async.recording import read_entries
-
-    _, meta = read_entries(tmp_path / "g.mcap")
-    assert meta["outcome"] == "failed"

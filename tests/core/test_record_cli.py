@@ -1,0 +1,66 @@
+"""`eica record` keeps what it must: an existing file unless told, a failed run's start."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from eica_async.recording import read_entries
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _record(cwd: Path, config: Path, *extra: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "eica_async.cli", "record", str(config), "--out", "g.mcap",
+         "--virtual", "--duration", "1", *extra],
+        cwd=cwd, capture_output=True, text=True, timeout=120, check=False)
+
+
+def test_an_existing_recording_is_kept_unless_overwrite(tmp_path: Path) -> None:
+    (tmp_path / "g.mcap").write_bytes(b"yesterday's session")
+    out = _record(tmp_path, ROOT / "configs" / "example.toml")
+    assert out.returncode == 2 and "g.mcap exists" in out.stderr and "--overwrite" in out.stderr
+    assert (tmp_path / "g.mcap").read_bytes() == b"yesterday's session"
+    out = _record(tmp_path, ROOT / "configs" / "example.toml", "--overwrite")
+    assert out.returncode == 0, out.stderr
+    assert read_entries(tmp_path / "g.mcap")[1]["outcome"] == "completed"
+
+
+def test_an_error_inside_the_run_is_one_line_and_the_recording_says_it_failed(
+        tmp_path: Path) -> None:
+    text = (ROOT / "configs" / "gaze.toml").read_text(encoding="utf-8")
+    bad = tmp_path / "bad.toml"
+    # a scenario file that exists at load but is no recording: the player fails at start
+    (tmp_path / "scene.mcap").write_bytes(b"not an mcap file")
+    bad.write_text(text.replace('source = "builtin:1"', 'source = "scene.mcap"'), "utf-8")
+    out = _record(tmp_path, bad)
+    assert out.returncode == 2, out.stderr
+    assert "Traceback" not in out.stderr and "scene.mcap" in out.stderr
+    assert "g.mcap keeps what was recorded before the error" in out.stderr
+    _, meta = read_entries(tmp_path / "g.mcap")
+    assert meta["outcome"] == "failed"
+
+
+def test_a_live_recording_stopped_by_sigterm_is_closed_and_says_so(tmp_path: Path) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "eica_async.cli", "record", str(ROOT / "configs" / "example.toml"),
+         "--out", "live.mcap"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 30.0
+        while not (tmp_path / "live.mcap").exists():  # another process's file: bounded poll
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        time.sleep(0.5)  # some messages
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=5)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, err
+    entries, meta = read_entries(tmp_path / "live.mcap")
+    assert entries and meta["outcome"] == "stopped"
