@@ -30,8 +30,11 @@ log = structlog.get_logger("eica.cli")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="eica", description=__doc__.splitlines()[0])
-    parser.add_argument("--log-level", default="warning", help="debug, info, warning, error")
+    parser = argparse.ArgumentParser(
+        prog="eica", description="Run, deploy, record, replay and evaluate EICA swarms.",
+        epilog="`eica COMMAND --help` for each command; docs/ in the checkout for the rest.")
+    parser.add_argument("--log-level", default="warning", type=str.lower,
+                        choices=("debug", "info", "warning", "error"))
     parser.add_argument("--log-json", action="store_true", default=None,
                         help="JSON log lines even on a terminal")
     sub = parser.add_subparsers(dest="command", required=True)

@@ -120,6 +120,8 @@ def load_config(path: str | Path, registry: ComponentRegistry | None = None) -> 
             data = tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError(file, "<file>", "an existing file", "not found") from None
+    except OSError as exc:  # a directory, no permission...
+        raise ConfigError(file, "<file>", "a readable TOML file", exc.strerror) from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(file, "<file>", "valid TOML", str(exc)) from None
     return config_from_mapping(_extended(Path(path), data, ()), file, registry)

@@ -71,3 +71,12 @@ def test_bad_config_is_a_clear_error(tmp_path: Path) -> None:
                          cwd=ROOT, capture_output=True, text=True, timeout=30, check=False)
     assert out.returncode == 2
     assert "bad.toml: clock.mode: expected one of" in out.stderr
+
+
+def test_a_bad_log_level_is_a_usage_error() -> None:
+    from eica_async.cli import build_parser
+
+    with pytest.raises(SystemExit) as info:
+        build_parser().parse_args(["--log-level", "loud", "run", "x.toml"])
+    assert info.value.code == 2
+    assert build_parser().parse_args(["--log-level", "INFO", "run", "x.toml"]).log_level == "info"

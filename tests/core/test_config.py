@@ -55,3 +55,5 @@ def test_duplicate_names_and_bad_toml(tmp_path: Path) -> None:
         load_config(path)
     with pytest.raises(ConfigError, match="not found"):
         load_config(tmp_path / "missing.toml")
+    with pytest.raises(ConfigError, match="expected a readable TOML file, got 'Is a directory'"):
+        load_config(tmp_path)
