@@ -247,7 +247,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         if not listen:
             raise EicaError(f"{args.config}: --router needs an endpoint (or "
                             "transport.zenoh.connect)")
-        services.append(Child("router", router_argv(args.config, listen)))
+        services.append(Child("router", router_argv(
+            args.config, listen, options=("--die-with-parent", str(os.getpid())))))
     for d in (args.trace_dir, args.stats_dir):
         if d:
             Path(d).mkdir(parents=True, exist_ok=True)

@@ -57,19 +57,23 @@ def node_argv(config_path: str, group: str, extra: Sequence[str] = (),
             *node_extra]
 
 
-def router_argv(config_path: str, listen: Sequence[str], extra: Sequence[str] = ()) -> list[str]:
-    """``eica router`` (a command plugin of the zenoh transport) for ``config_path``."""
+def router_argv(config_path: str, listen: Sequence[str], extra: Sequence[str] = (),
+                options: Sequence[str] = ()) -> list[str]:
+    """``eica router`` (a command plugin of the zenoh transport) for ``config_path``;
+    ``extra`` goes before the command (``--log-level``...), ``options`` after it."""
     listens = [a for ep in listen for a in ("--listen", ep)]
     return [sys.executable, "-m", "eica_async.cli", *extra, "router", "--config", config_path,
-            *listens]
+            *listens, *options]
 
 
 async def supervise(child: Child, backoff: Backoff, stopping: anyio.Event) -> None:
     attempt = 0
     while not stopping.is_set():
         started = anyio.current_time()
+        # A session of its own: a terminal's Ctrl-C reaches the launcher alone, which stops
+        # each child with one SIGTERM (--die-with-parent covers a launcher killed outright).
         child.proc = await anyio.open_process(child.argv, stdin=subprocess.DEVNULL,
-                                              stdout=None, stderr=None)
+                                              stdout=None, stderr=None, start_new_session=True)
         child.starts += 1
         log.info("group started", group=child.group, pid=child.proc.pid, starts=child.starts)
         code = await child.proc.wait()

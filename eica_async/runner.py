@@ -97,16 +97,50 @@ def run(fn: Callable[..., Awaitable[T]], *args: Any) -> T:
         # which for a replay's outputs took a fifth of a second.
         out.append(await fn(*args))
 
-    anyio.run(main, backend="asyncio", backend_options={"loop_factory": precise_loop})
+    handlers = _signal_handlers()
+    try:
+        anyio.run(main, backend="asyncio", backend_options={"loop_factory": precise_loop})
+    finally:
+        for sig, handler in handlers.items():  # the ones _while_stopping replaced
+            signal.signal(sig, handler)
     return out[0]
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _signal_handlers() -> dict[int, Any]:
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {sig: signal.getsignal(sig) for sig in _STOP_SIGNALS}
 
 
 async def cancel_on_signals(scope: anyio.CancelScope,
                             *, task_status: anyio.abc.TaskStatus[None] = anyio.TASK_STATUS_IGNORED
                             ) -> None:
-    """Cancel ``scope`` on the first SIGINT or SIGTERM: the clean-stop path of every entry point."""
-    with anyio.open_signal_receiver(signal.SIGINT, signal.SIGTERM) as signals:
+    """Cancel ``scope`` on the first SIGINT or SIGTERM: the clean-stop path of every entry
+    point. Later ones while it stops are let pass (a second Ctrl-C, or the terminal's and a
+    supervisor's signal together, must not break the clean stop with a KeyboardInterrupt);
+    a third forces the exit."""
+    with anyio.open_signal_receiver(*_STOP_SIGNALS) as signals:
         task_status.started()
         async for _ in signals:
-            scope.cancel()
-            return
+            break
+    _while_stopping()
+    scope.cancel()
+
+
+def _while_stopping() -> None:
+    if threading.current_thread() is not threading.main_thread():
+        return
+    seen = 0
+
+    def again(signum: int, _frame: object) -> None:
+        nonlocal seen
+        seen += 1
+        if seen >= 2:
+            os.write(2, b"eica: forced exit (a third signal while stopping)\n")
+            os._exit(128 + signum)
+
+    for sig in _STOP_SIGNALS:
+        signal.signal(sig, again)

@@ -80,3 +80,33 @@ def test_a_bad_log_level_is_a_usage_error() -> None:
         build_parser().parse_args(["--log-level", "loud", "run", "x.toml"])
     assert info.value.code == 2
     assert build_parser().parse_args(["--log-level", "INFO", "run", "x.toml"]).log_level == "info"
+
+
+SECOND_SIGNAL = """
+import os, signal, anyio
+from eica_async import runner
+
+async def main():
+    async with anyio.create_task_group() as tg:
+        await tg.start(runner.cancel_on_signals, tg.cancel_scope)
+        os.kill(os.getpid(), signal.SIGTERM)           # the first: the stop begins
+        try:
+            await anyio.sleep_forever()
+        finally:
+            with anyio.CancelScope(shield=True):       # the stop, under way
+                os.kill(os.getpid(), signal.SIGINT)    # the second: Ctrl-C as well
+                await anyio.sleep(0.05)
+                print("stopped cleanly")
+
+runner.run(main)
+print("handler restored:", signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+"""
+
+
+def test_a_second_signal_while_stopping_does_not_break_the_clean_stop() -> None:
+    """A terminal's Ctrl-C and a supervisor's SIGTERM together, or Ctrl-C pressed twice: the
+    second, arriving while the stop is under way, must not become a KeyboardInterrupt."""
+    out = subprocess.run([sys.executable, "-c", SECOND_SIGNAL], cwd=ROOT, capture_output=True,
+                         text=True, timeout=30, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[:2] == ["stopped cleanly", "handler restored: True"]

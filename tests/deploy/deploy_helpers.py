@@ -40,11 +40,13 @@ def distributed_config(tmp: Path, endpoint: str | None = None) -> tuple[Path, st
 class Proc:
     """A child process whose stdout and stderr go to a file (no pipe to fill up)."""
 
-    def __init__(self, argv: list[str], log: Path, prefix: list[str] | None = None) -> None:
+    def __init__(self, argv: list[str], log: Path, prefix: list[str] | None = None,
+                 new_session: bool = False) -> None:
         self.log = log
         self._out = log.open("w", encoding="utf-8")
         self.proc = subprocess.Popen([*(prefix or []), *argv], stdin=subprocess.DEVNULL,
-                                     stdout=self._out, stderr=subprocess.STDOUT, env=child_env())
+                                     stdout=self._out, stderr=subprocess.STDOUT, env=child_env(),
+                                     start_new_session=new_session)
 
     @property
     def pid(self) -> int:
@@ -87,8 +89,9 @@ class Procs:
     def __init__(self) -> None:
         self.items: list[Proc | Child] = []
 
-    def start(self, argv: list[str], log: Path, prefix: list[str] | None = None) -> Proc:
-        proc = Proc(argv, log, prefix)
+    def start(self, argv: list[str], log: Path, prefix: list[str] | None = None,
+              new_session: bool = False) -> Proc:
+        proc = Proc(argv, log, prefix, new_session)
         self.items.append(proc)
         return proc
 

@@ -27,3 +27,18 @@ def test_nodes_stop_when_the_launcher_is_killed(procs: Procs, tmp_path: Path) ->
                        for p in pids.values())
 
     wait_until(all_gone, 5.0, "the orphaned nodes to stop")
+
+
+def test_the_router_launch_runs_stops_with_its_killed_launcher(procs: Procs, tmp_path: Path
+                                                             ) -> None:
+    config, _ = distributed_config(tmp_path)
+    launch = procs.start(eica("launch", str(config), "--router"), tmp_path / "launch.log")
+    children = wait_until(lambda: (c := psutil.Process(launch.pid).children()) and
+                          len(c) == 4 and c, 30.0, "the router and three groups")
+    launch.proc.send_signal(signal.SIGKILL)
+    launch.proc.wait(5.0)
+
+    def all_gone() -> bool:
+        return not any(c.is_running() and c.status() != "zombie" for c in children)
+
+    wait_until(all_gone, 5.0, "the orphaned router and nodes to stop")

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 from importlib.metadata import entry_points
 from pathlib import Path
 
+import psutil
 import pytest
 from deploy_helpers import Procs, distributed_config, eica, router_cmd, wait_until
 from zenoh_helpers import free_port
@@ -46,6 +48,24 @@ def test_launch_can_run_the_router_itself(procs: Procs, tmp_path: Path) -> None:
     rows = json.loads(status.text().strip().splitlines()[-1])
     assert {"executer", "integrator", "steer"} <= {r["actor"] for r in rows if r["alive"]}
     assert launch.stop()[0] == 0
+
+
+def test_ctrl_c_in_a_terminal_stops_launch_and_its_groups_cleanly(procs: Procs,
+                                                                  tmp_path: Path) -> None:
+    """Ctrl-C signals the terminal's whole foreground process group: the groups, in sessions
+    of their own, get only the launcher's SIGTERM (once), and stop without a traceback."""
+    config, _ = distributed_config(tmp_path)
+    launch = procs.start(eica("launch", str(config), "--router"), tmp_path / "launch.log",
+                         new_session=True)
+    status = procs.start(eica("status", str(config), "--json", "--wait", "12"),
+                         tmp_path / "status.log")
+    assert status.proc.wait(30) == 0
+    children = psutil.Process(launch.pid).children()
+    assert len(children) == 4  # the router and three groups
+    assert all(os.getpgid(c.pid) != os.getpgid(launch.pid) for c in children)
+    os.killpg(launch.pid, signal.SIGINT)  # the launcher leads its own group, as a shell's job
+    assert launch.proc.wait(10) == 0, launch.text()
+    assert "Traceback" not in launch.text() and "KeyboardInterrupt" not in launch.text()
 
 
 def test_a_node_follows_the_published_replay_clock(procs: Procs, tmp_path: Path) -> None:

@@ -24,6 +24,9 @@ def register(subparsers: Any) -> None:
                         help=f"endpoint to listen on, repeatable (default {DEFAULT_LISTEN[0]})")
     router.add_argument("--config", default=None,
                         help="take lease, TLS and access control from this swarm config")
+    router.add_argument("--die-with-parent", type=int, default=None, metavar="PID",
+                        help="stop (SIGTERM) when the parent process PID dies (eica launch "
+                             "--router sets it)")
     router.set_defaults(func=cmd_router)
 
 
@@ -39,6 +42,8 @@ def base_settings(config_path: str | None) -> ZenohSettings | None:
 def cmd_router(args: argparse.Namespace) -> int:
     import anyio
 
+    if args.die_with_parent is not None:
+        runner.die_with_parent(args.die_with_parent)
     settings = router_settings(base_settings(args.config), args.listen or ())
 
     def ready(zid: str) -> None:
