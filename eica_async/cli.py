@@ -20,6 +20,7 @@ import anyio
 import structlog
 
 from . import runner
+from .argtypes import non_negative, positive
 from .config import SwarmConfig, load_config
 from .errors import EicaError, EscalationError
 from .logs import configure_logging
@@ -42,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a swarm in this process")
     run.add_argument("config")
     run.add_argument("--virtual", action="store_true", help="virtual time, as fast as the CPU")
-    run.add_argument("--duration", type=float, default=None, help="seconds of (virtual) time")
+    run.add_argument("--duration", type=positive, default=None, help="seconds of (virtual) time")
     run.add_argument("--trace", default=None, help="write every executer command as JSON lines")
     run.add_argument("--group", default=None, help="run only this group of the config")
     run.set_defaults(func=cmd_run)
@@ -50,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     node = sub.add_parser("node", help="run one group of a config (one OS process of a swarm)")
     node.add_argument("config")
     node.add_argument("--group", required=True)
-    node.add_argument("--duration", type=float, default=None)
+    node.add_argument("--duration", type=positive, default=None)
     node.add_argument("--trace", default=None)
     node.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
                       help="override transport.zenoh.listen for this node (repeatable)")
@@ -75,14 +76,14 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add_argument("--trace-dir", default=None, help="each group writes <group>.jsonl here")
     launch.add_argument("--stats-dir", default=None, help="each group writes <group>.json here")
     launch.add_argument("--follow-clock", action="store_true", help="passed to every node")
-    launch.add_argument("--start-in", type=float, default=0.0, metavar="S",
+    launch.add_argument("--start-in", type=non_negative, default=0.0, metavar="S",
                         help="node time 0 is S seconds after launch, so that every group is "
                              "up before it (node time runs negative until then)")
     launch.set_defaults(func=cmd_launch)
 
     status = sub.add_parser("status", help="live actors across the network, with their figures")
     status.add_argument("config")
-    status.add_argument("--wait", type=float, default=2.5, help="seconds to listen")
+    status.add_argument("--wait", type=positive, default=2.5, help="seconds to listen")
     status.add_argument("--json", action="store_true")
     status.set_defaults(func=cmd_status)
 
@@ -93,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="replace --out if it exists (without it, an existing file is kept "
                           "and nothing runs)")
     rec.add_argument("--virtual", action="store_true")
-    rec.add_argument("--duration", type=float, default=None)
+    rec.add_argument("--duration", type=positive, default=None)
     rec.add_argument("--remote", action="store_true",
                      help="run only a recorder node on the config's transport (zenoh), "
                           "recording eica/** from every machine")
@@ -107,13 +108,13 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("config")
     pace = rep.add_mutually_exclusive_group()
     pace.add_argument("--virtual", action="store_true", help="virtual time (the default)")
-    pace.add_argument("--speed", type=float, default=None, help="real time at this factor")
+    pace.add_argument("--speed", type=positive, default=None, help="real time at this factor")
     rep.add_argument("--group", default=None,
                      help="with --speed: run only this group here and publish the replay "
                           "clock for the others (eica node --follow-clock)")
     rep.add_argument("--diff", action="store_true", help="report how the outputs differ")
     rep.add_argument("--inputs", nargs="+", default=["sensor"], help="input categories")
-    rep.add_argument("--tolerance", type=float, default=None, metavar="T",
+    rep.add_argument("--tolerance", type=non_negative, default=None, metavar="T",
                      help="also say whether the outputs are equal but for floats at most T "
                           "apart (|a-b| / max(1, |a|, |b|)): a recording made on another "
                           "CPU replays within ~1e-9, not bit for bit")
@@ -123,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench_sub = bench.add_subparsers(dest="suite", required=True)
     core = bench_sub.add_parser("core", help="scheduler, bus, timers, reflex latency")
     core.add_argument("--json", action="store_true")
-    core.add_argument("--seconds", type=float, default=10.0, help="timer measurement length")
+    core.add_argument("--seconds", type=positive, default=10.0, help="timer measurement length")
     core.set_defaults(func=cmd_bench_core)
     for ep in entry_points(group="eica.benches"):
         suite = bench_sub.add_parser(ep.name, help=f"benchmark: {ep.value}")

@@ -23,6 +23,7 @@ from actors.evaluation.evaluate import Plan, evaluate
 from actors.evaluation.report import write_report
 from actors.evaluation.runs import Source
 from actors.scenario import NOISE_LEVELS, load_config
+from eica_async.argtypes import non_negative, non_negative_int, positive
 from eica_async.errors import ConfigError, EicaError
 
 
@@ -36,12 +37,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                        help="built-in scenarios to report (1..6; default: all six)")
     which.add_argument("--seeds", type=int, nargs="+", metavar="N",
                        help="report scenarios generated from these seeds instead")
-    p.add_argument("--levels", type=float, nargs="*", metavar="L", default=None,
+    p.add_argument("--levels", type=non_negative, nargs="*", metavar="L", default=None,
                    help="noise levels as fractions (default: the 20 levels 0.05..1.00; "
                         "none: noise-free only)")
-    p.add_argument("--duration", type=float, metavar="S", default=None,
+    p.add_argument("--duration", type=positive, metavar="S", default=None,
                    help="cut every scenario to S seconds (quick looks; not the evaluation)")
-    p.add_argument("--jobs", type=int, default=0, metavar="N",
+    p.add_argument("--jobs", type=non_negative_int, default=0, metavar="N",
                    help="worker processes (default: one per core)")
     p.add_argument("--calibration-check", action="store_true",
                    help="also run noise-free on the calibration and held-out seeds")

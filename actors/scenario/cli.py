@@ -18,6 +18,7 @@ from actors.scenario.importers import import_c3d, import_csv
 from actors.scenario.metrics import Tolerances, angle_to
 from actors.scenario.model import Scenario
 from actors.scenario.params import DEFAULT_CONFIG, load_config
+from eica_async.argtypes import positive
 from eica_async.errors import EicaError
 
 
@@ -30,7 +31,7 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     which = gen.add_mutually_exclusive_group(required=True)
     which.add_argument("--seed", type=int, help="a scenario whose script is drawn from SEED")
     which.add_argument("--builtin", type=int, metavar="K", help="built-in scenario K (1..6)")
-    gen.add_argument("--duration", type=float, metavar="S",
+    gen.add_argument("--duration", type=positive, metavar="S",
                      help="seconds (default: drawn from the seed / the built-in's)")
     gen.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="scenario.toml")
     gen.add_argument("--out", type=Path, required=True, metavar="FILE")

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from eica_async import ComponentRegistry
+from eica_async.argtypes import positive
 from eica_async.config import load_config
 from eica_async.recording import read_entries
 
@@ -22,7 +23,7 @@ def register(sub: Any) -> None:
     view.add_argument("--config", default=None,
                       help="the swarm config naming the scenario, for the behaviour series "
                            "(default: the recording's own config file, if it is on disk)")
-    view.add_argument("--marker-hz", type=float, default=20.0,
+    view.add_argument("--marker-hz", type=positive, default=20.0,
                       help="marker frames per second drawn (the rest are skipped)")
     view.set_defaults(func=cmd_view)
 

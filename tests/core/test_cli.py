@@ -110,3 +110,24 @@ def test_a_second_signal_while_stopping_does_not_break_the_clean_stop() -> None:
                          text=True, timeout=30, check=False)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split("\n")[:2] == ["stopped cleanly", "handler restored: True"]
+
+
+@pytest.mark.parametrize("argv", [
+    ["run", "x.toml", "--duration", "-1"],
+    ["run", "x.toml", "--duration", "nan"],
+    ["record", "x.toml", "--out", "o.mcap", "--duration", "0"],
+    ["replay", "r.mcap", "x.toml", "--speed", "0"],
+    ["replay", "r.mcap", "x.toml", "--tolerance", "-1e-9"],
+    ["launch", "x.toml", "--start-in", "-2"],
+    ["evaluate", "--jobs", "-1"],
+    ["evaluate", "--duration", "inf"],
+    ["view", "r.mcap", "--marker-hz", "0"],
+])
+def test_out_of_range_numbers_are_usage_errors(argv: list[str],
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    from eica_async.cli import build_parser
+
+    with pytest.raises(SystemExit) as info:
+        build_parser().parse_args(argv)
+    assert info.value.code == 2
+    assert f"argument {argv[-2]}: expected" in capsys.readouterr().err
