@@ -58,6 +58,8 @@ class ScenarioPlayer(Process):
 
     @classmethod
     def check_params(cls, params: Any, registry: Any, file: str, path: str) -> None:
+        if params.source.startswith("/"):  # a file, found and made absolute at load
+            return
         kind, colon, arg = params.source.partition(":")
         if colon and (kind not in ("builtin", "seed") or not arg.isdigit()):
             raise ConfigError(file, f"{path}.source", "builtin:K, seed:N or a scenario file",

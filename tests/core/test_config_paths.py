@@ -116,3 +116,25 @@ def test_the_gaze_swarm_records_from_any_directory(tmp_path: Path) -> None:
 
     entries, meta = read_entries(tmp_path / "g.mcap")
     assert entries and meta["outcome"] == "completed"
+
+
+def test_a_scenario_file_may_have_a_colon_in_its_path(tmp_path: Path) -> None:
+    from actors.gaze.player import PlayerParams, ScenarioPlayer
+
+    folder = tmp_path / "run:1"
+    folder.mkdir()
+    (folder / "scene.mcap").write_text("")
+    registry = ComponentRegistry()
+    registry.add("gaze.scenario_player", ScenarioPlayer)
+    path = folder / "swarm.toml"
+    path.write_text('[[actors]]\nkind = "gaze.scenario_player"\nname = "p"\n'
+                    '[actors.params]\nsource = "scene.mcap"\n', encoding="utf-8")
+    cfg = load_config(path, registry)
+    params: PlayerParams = registry.params_for("gaze.scenario_player", cfg.actors[0].params,
+                                               cfg.file, "actors[0]")
+    assert params.source == str((folder / "scene.mcap").resolve())
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[actors]]\nkind = "gaze.scenario_player"\nname = "p"\n'
+                   '[actors.params]\nsource = "builtn:1"\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"actors\[0\]\.params\.source: expected builtin:K"):
+        load_config(bad, registry)
