@@ -350,16 +350,29 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .sessions import diff_report, equivalent, identical, replay
+    from .sessions import Replayed, diff_report, equivalent, identical, replay
 
     registry = ComponentRegistry.with_plugins()
     config = load_config(args.config, registry)
     virtual = args.speed is None
     if args.group is not None and virtual:
         raise EicaError("--group replays across processes: it needs --speed")
-    result = runner.run(lambda: replay(args.recording, config, registry, virtual=virtual,
-                                       speed=args.speed or 1.0, categories=tuple(args.inputs),
-                                       group=args.group))
+    done: list[Replayed] = []
+
+    async def main() -> None:
+        async with anyio.create_task_group() as tg:
+            await tg.start(runner.cancel_on_signals, tg.cancel_scope)
+            done.append(await replay(args.recording, config, registry, virtual=virtual,
+                                     speed=args.speed or 1.0, categories=tuple(args.inputs),
+                                     group=args.group))
+            tg.cancel_scope.cancel()
+
+    runner.run(main)
+    if not done:
+        print("eica: the replay was stopped before the recording's end: nothing compared",
+              file=sys.stderr)
+        return 1
+    result = done[0]
     if args.diff:
         print(diff_report(result))
     else:

@@ -97,6 +97,8 @@ class Node:
                 try:
                     for spec in self._initial_specs():
                         await self.spawn(spec)
+                    log.info("node.started", robot=self.config.swarm.robot, group=self.group,
+                             actors=len(self.handles), virtual=self.clock.virtual)
                     task_status.started()
                     await self._serve(tg, duration)
                 finally:

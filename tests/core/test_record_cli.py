@@ -64,3 +64,30 @@ def test_a_live_recording_stopped_by_sigterm_is_closed_and_says_so(tmp_path: Pat
     assert proc.returncode == 0, err
     entries, meta = read_entries(tmp_path / "live.mcap")
     assert entries and meta["outcome"] == "stopped"
+
+
+def test_a_replay_stops_on_sigterm_and_says_nothing_was_compared(tmp_path: Path) -> None:
+    example = ROOT / "configs" / "example.toml"
+    assert _record(tmp_path, example).returncode == 0  # 1 s: the replay runs 1 s at 1x
+    log = tmp_path / "stderr.log"
+    with log.open("wb") as err:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "eica_async.cli", "--log-level", "info", "replay", "g.mcap",
+             str(example), "--speed", "0.1"],  # 10 s of wall time: stopped long before
+            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=err)
+    try:
+        deadline = time.monotonic() + 30.0
+        while b"node.started" not in log.read_bytes():  # bounded poll of the child's log
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.05)
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        code = proc.wait(timeout=5)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert code == 1, log.read_text()
+    assert took < 2.0
+    assert "stopped before the recording's end" in log.read_text()
