@@ -343,6 +343,9 @@ def cmd_record(args: argparse.Namespace) -> int:
             print(f"eica: {args.out} keeps what was recorded before the error "
                   "(its end metadata says outcome = failed)", file=sys.stderr)
         raise
+    if not os.path.exists(args.out):  # stopped before the recorder had started
+        print("eica: stopped before anything was recorded", file=sys.stderr)
+        return 1
     # the file's own account: a run stopped by a signal returns no count
     count, end = end_summary(args.out)
     print(json.dumps({"out": args.out, "messages": count, "outcome": end.get("outcome")}))
