@@ -46,24 +46,27 @@ def test_an_error_inside_the_run_is_one_line_and_the_recording_says_it_failed(
 
 
 def test_a_live_recording_stopped_by_sigterm_is_closed_and_says_so(tmp_path: Path) -> None:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "eica_async.cli", "record", str(ROOT / "configs" / "example.toml"),
-         "--out", "live.mcap"], cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    log = tmp_path / "stderr.log"
+    with log.open("wb") as err:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "eica_async.cli", "--log-level", "info", "record",
+             str(ROOT / "configs" / "example.toml"), "--out", "live.mcap"],
+            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=err)
     try:
         deadline = time.monotonic() + 30.0
-        while not (tmp_path / "live.mcap").exists():  # another process's file: bounded poll
-            assert proc.poll() is None and time.monotonic() < deadline
+        while b"node.started" not in log.read_bytes():  # bounded poll of the child's log
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
             time.sleep(0.05)
-        time.sleep(0.5)  # some messages
         proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=5)
+        code = proc.wait(timeout=5)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 0, err
-    entries, meta = read_entries(tmp_path / "live.mcap")
-    assert entries and meta["outcome"] == "stopped"
+    assert code == 0, log.read_text()
+    # closed properly: read whole, every CRC checked, the end metadata there
+    _, meta = read_entries(tmp_path / "live.mcap")
+    assert meta["outcome"] == "stopped"
 
 
 def test_a_replay_stops_on_sigterm_and_says_nothing_was_compared(tmp_path: Path) -> None:

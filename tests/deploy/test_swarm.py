@@ -40,7 +40,8 @@ COMPARE_S = 8.0      # compared window (the one-process run's whole span)
 TIME_TOL_S = 1.5     # process start-up skew: each node's clock starts with its process
 SPACING_TOL_S = 0.5  # once that skew is taken out, phases follow each other as in one process
 FIRST_STEADY = ("sweep",)  # the phase that follows the start-up transient (0-3 s)
-START_IN_S = 2.0     # launch's node time 0 comes this long after its start
+START_IN_S = 5.0     # launch's node time 0 comes this long after its start [2 s was short
+                     # once: under load a group came up 6 s after launch, missing 'sweep']
 DETECT_S = 2.0       # liveliness loss noticed within (lease 1 s in the config)
 GROUPS = {"plans": ("sweep", "fixate", "integrator"), "control": ("steer", "noise"),
           "motion": ("startle", "executer")}
