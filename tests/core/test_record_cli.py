@@ -45,39 +45,13 @@ def test_an_error_inside_the_run_is_one_line_and_the_recording_says_it_failed(
     assert meta["outcome"] == "failed"
 
 
-def test_a_live_recording_stopped_by_sigterm_is_closed_and_says_so(tmp_path: Path) -> None:
-    log = tmp_path / "stderr.log"
+def _stop_once_started(cwd: Path, *args: str) -> tuple[int, float, str]:
+    """``eica --log-level info ARGS`` in ``cwd``, SIGTERM once its node has started:
+    (exit code, seconds the stop took, what it wrote on stderr)."""
+    log = cwd / "stderr.log"
     with log.open("wb") as err:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "eica_async.cli", "--log-level", "info", "record",
-             str(ROOT / "configs" / "example.toml"), "--out", "live.mcap"],
-            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=err)
-    try:
-        deadline = time.monotonic() + 30.0
-        while b"node.started" not in log.read_bytes():  # bounded poll of the child's log
-            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
-            time.sleep(0.05)
-        proc.send_signal(signal.SIGTERM)
-        code = proc.wait(timeout=5)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert code == 0, log.read_text()
-    # closed properly: read whole, every CRC checked, the end metadata there
-    _, meta = read_entries(tmp_path / "live.mcap")
-    assert meta["outcome"] == "stopped"
-
-
-def test_a_replay_stops_on_sigterm_and_says_nothing_was_compared(tmp_path: Path) -> None:
-    example = ROOT / "configs" / "example.toml"
-    assert _record(tmp_path, example).returncode == 0  # 1 s: the replay runs 1 s at 1x
-    log = tmp_path / "stderr.log"
-    with log.open("wb") as err:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "eica_async.cli", "--log-level", "info", "replay", "g.mcap",
-             str(example), "--speed", "0.1"],  # 10 s of wall time: stopped long before
-            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen([sys.executable, "-m", "eica_async.cli", "--log-level", "info",
+                                 *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
     try:
         deadline = time.monotonic() + 30.0
         while b"node.started" not in log.read_bytes():  # bounded poll of the child's log
@@ -86,11 +60,28 @@ def test_a_replay_stops_on_sigterm_and_says_nothing_was_compared(tmp_path: Path)
         t0 = time.monotonic()
         proc.send_signal(signal.SIGTERM)
         code = proc.wait(timeout=5)
-        took = time.monotonic() - t0
+        return code, time.monotonic() - t0, log.read_text()
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert code == 1, log.read_text()
+
+
+def test_a_live_recording_stopped_by_sigterm_is_closed_and_says_so(tmp_path: Path) -> None:
+    code, _, err = _stop_once_started(tmp_path, "record",
+                                      str(ROOT / "configs" / "example.toml"), "--out", "live.mcap")
+    assert code == 0, err
+    # closed properly: read whole, every CRC checked, the end metadata there
+    _, meta = read_entries(tmp_path / "live.mcap")
+    assert meta["outcome"] == "stopped"
+
+
+def test_a_replay_stops_on_sigterm_and_says_nothing_was_compared(tmp_path: Path) -> None:
+    example = ROOT / "configs" / "example.toml"
+    assert _record(tmp_path, example).returncode == 0  # 1 s: the replay runs 1 s at 1x
+    # at 0.1x the replay would take 10 s of wall time: it is stopped long before
+    code, took, err = _stop_once_started(tmp_path, "replay", "g.mcap", str(example),
+                                         "--speed", "0.1")
+    assert code == 1, err
     assert took < 2.0
-    assert "stopped before the recording's end" in log.read_text()
+    assert "stopped before the recording's end" in err
