@@ -36,8 +36,8 @@ from eica_async import Category
 
 from .errors import require
 from .gazefocus import GazeFocus, gaze_focus
-from .messages import HeadPose, Vec3
-from .perception import _NO_TARGETS, GazeMapProcess, GazeMapProcessParams
+from .messages import HeadPose, MarkerFrame, Vec3
+from .perception import GazeMapProcess, GazeMapProcessParams
 
 L_INDEX, R_INDEX = 20, 21  # the index tips on the marker axis (actors/scenario/model.py order)
 Vec = tuple[float, float, float]
@@ -63,6 +63,12 @@ class AttentionParams:
     """rad: a head that turned less than this over `settle_s` has ended its movement"""
     settle_s: float = 0.25
     """s: the window of the settle test"""
+    noise_exponent: float = 0.0
+    """`min_move` and `settle_angle` grow as Human-Head's measured noise ratio (its fit
+    residual over the clean one, ``percept/human_head_noise``) to this power [0: fixed]"""
+    confirm: bool = False
+    """a movement that ends less than the (scaled) `min_move` from where it started was the
+    fit's noise, not a gaze shift: its offset is undone"""
     hand_radius: float = 0.08
     """m: an index tip this close to a part points at it"""
     hand_tolerance: float = math.radians(25.0)
@@ -85,7 +91,8 @@ class AttentionParams:
     def __post_init__(self) -> None:
         n = "AttentionParams"
         require(0.0 < self.head_share <= 1.0, n, "head_share", "in (0, 1]", self.head_share)
-        for key in ("eye_only_range", "min_move", "settle_angle", "hand_radius"):
+        for key in ("eye_only_range", "min_move", "settle_angle", "hand_radius",
+                    "noise_exponent"):
             require(getattr(self, key) >= 0.0, n, key, ">= 0", getattr(self, key))
         require(0.0 < self.eye_range < math.pi / 2, n, "eye_range", "in (0, pi/2)",
                 self.eye_range)
@@ -117,33 +124,44 @@ class GazeInference:
         self._offset = 0.0  # ... by this angle (rad), applied to the head's line of sight
         self.movements = 0
         """count of head movements taken as gaze shifts"""
+        self.undone = 0
+        """count of movements undone by `confirm` (they ended where they began)"""
+        self._before: tuple[np.ndarray, float] = (self._axis, self._offset)
         p = self.params
         self._scores = np.zeros(len(p.scales))  # decayed sums of capped angles per scale
         self._scores_t = math.nan
         self.scale = p.prior_scale
         """the scale of the offset in use (learnt from the hands when `adapt`)"""
 
-    def step(self, now: float, direction: Any) -> np.ndarray:
-        """The estimated unit line of sight for the head's `direction` (3,) at `now`."""
+    def step(self, now: float, direction: Any, noise: float = 1.0) -> np.ndarray:
+        """The estimated unit line of sight for the head's `direction` (3,) at `now`;
+        `noise` is Human-Head's noise ratio (1: a clean fit)."""
         h = _unit(np.asarray(direction, dtype=np.float64))
         if not np.all(np.isfinite(h)):
             return h
         p = self.params
         if not p.enabled:
             return h
+        scale = max(1.0, noise if math.isfinite(noise) else 1.0) ** p.noise_exponent
+        min_move, settle = p.min_move * scale, p.settle_angle * scale
         self._remember(now, h)
         if self._rest is None:
             self._rest = h
         moved = _angle(self._rest, h)
-        if not self._moving and moved > p.min_move:
+        if not self._moving and moved > min_move:
             self._moving = True
             self.movements += 1
+            self._before = (self._axis, self._offset)
         if self._moving:
             self._set_offset(self._rest, h)
-            if self._settled():
+            if self._settled(settle):
                 self._moving = False
+                if p.confirm and moved <= min_move:
+                    self._axis, self._offset = self._before  # noise, not a gaze shift
+                    self.movements -= 1
+                    self.undone += 1
                 self._rest = h
-        elif self._settled():
+        elif self._settled(settle):
             self._rest = h  # resting: follow the head's slow drift
         return self.estimate(h)
 
@@ -192,11 +210,11 @@ class GazeInference:
         while len(hist) > 2 and now - hist[1][0] >= self.params.settle_s:
             hist.popleft()
 
-    def _settled(self) -> bool:
+    def _settled(self, settle_angle: float) -> bool:
         hist = self._history
         if hist[-1][0] - hist[0][0] < self.params.settle_s:
             return False
-        return _angle(hist[0][1], hist[-1][1]) < self.params.settle_angle
+        return _angle(hist[0][1], hist[-1][1]) < settle_angle
 
 
 def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
@@ -248,38 +266,27 @@ class AttentionMapProcess(GazeMapProcess):
         self.inference = GazeInference(p.attention)
         self._gaze_key = self.key(Category.PERCEPT, "human_gaze")
 
-    async def step(self) -> None:
-        human, frame = self._human.value, self._frames.value
-        if human is None or frame is None:
-            return
-        now = self.ctx.clock.now()
-        parts = self._parts(frame, now)
-        robot = self._robot.value
-        robot_index = len(parts)
-        targets: Any = [*parts, robot.position] if robot is not None else (
-            parts or _NO_TARGETS)
+    def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
+              targets: Any) -> GazeFocus:
+        """The focus along the inferred line of sight (a pointed-at part may settle it); the
+        estimate goes out as ``percept/human_gaze``."""
         p: AttentionMapParams = self.params
-        est = self.inference.step(now, human.direction)
-        tips = [tuple(frame.positions[i].astype(np.float64).tolist())
-                for i in (L_INDEX, R_INDEX) if frame.valid[i]]
-        pointed = pointed_part(tips, parts, p.attention.hand_radius) if p.attention.enabled \
-            else -1
+        noise = self._noise.value
+        ratio = noise.values.get("ratio", 1.0) if noise is not None else 1.0
+        est = self.inference.step(now, human.direction, ratio)
+        pointed = -1
+        if p.attention.enabled:
+            tips = [tuple(frame.positions[i].astype(np.float64).tolist())
+                    for i in (L_INDEX, R_INDEX) if frame.valid[i]]
+            pointed = pointed_part(tips, parts, p.attention.hand_radius)
         if pointed >= 0:
             seen = np.asarray(parts[pointed], dtype=np.float64) - np.asarray(human.position)
             self.inference.evidence(now, human.direction, _unit(seen))
-        focus = attended_focus(human.position, est, targets, robot_index, pointed,
-                               p.attention, p.focus)
-        noise = self._noise.value
-        if noise is not None and p.spread_with_noise:
-            ratio = noise.values.get("ratio", 1.0)
-            self.map.spread_scale = ratio if math.isfinite(ratio) else 1.0
-        at_robot = robot is not None and focus.target == robot_index
-        self.map.step(None if at_robot else focus.point, now)
-        self._at_robot_steps = self._at_robot_steps + 1 if at_robot else 0
-        self.ctx.bus.publish(self._key, self._state(focus.point, at_robot, focus.target))
         if np.all(np.isfinite(est)):
             e: Vec3 = (float(est[0]), float(est[1]), float(est[2]))
             self.ctx.bus.publish(self._gaze_key, HeadPose(self.now, human.position, e, True))
+        return attended_focus(human.position, est, targets, len(parts), pointed,
+                              p.attention, p.focus)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from actors.robovie.model import DEFAULT_MODEL, RobovieModel
 from eica_async import ArraySample, Category, ConfigPath, Process, Sample
 
 from .confirming import NodDetector, NodParams
-from .gazefocus import GazeFocusParams, gaze_focus
+from .gazefocus import GazeFocus, GazeFocusParams, gaze_focus
 from .gazemap import GazeMap, GazeMapParams
 from .headpose import HeadFitParams
 from .headtracker import HeadTracker, polar_rotation
@@ -371,7 +371,7 @@ class GazeMapProcess(Process):
         # the robot's own head is a place the human looks at, too
         targets: Any = [*parts, robot.position] if robot is not None else (
             parts or _NO_TARGETS)
-        focus = gaze_focus(human.position, human.direction, targets, self.params.focus)
+        focus = self.focus(now, human, frame, parts, targets)
         noise = self._noise.value
         if noise is not None and self.params.spread_with_noise:
             ratio = noise.values.get("ratio", 1.0)
@@ -382,6 +382,13 @@ class GazeMapProcess(Process):
         self.map.step(None if at_robot else focus.point, now)
         self._at_robot_steps = self._at_robot_steps + 1 if at_robot else 0
         self.ctx.bus.publish(self._key, self._state(focus.point, at_robot, focus.target))
+
+    def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
+              targets: Any) -> GazeFocus:
+        """Where the human looks this step: the line-of-sight source. Here the head's own
+        line of sight (the paper's assumption); a subclass supplies another (an inferred
+        one, actors/gaze/attention.py). ``targets`` are ``parts`` then the robot's head."""
+        return gaze_focus(human.position, human.direction, targets, self.params.focus)
 
     def _parts(self, frame: MarkerFrame, now: float) -> list[Vec3]:
         """The scene markers seen so far, averaged over ``scene_smoothing_s``; rows never seen

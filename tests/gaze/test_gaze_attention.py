@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import dataclasses
 import math
 from pathlib import Path
 
@@ -134,3 +135,55 @@ def test_the_inference_never_reads_the_scenario() -> None:
         a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     assert not any(m and m.startswith("actors.scenario") for m in imported)
     assert "truth" not in {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}
+
+
+def _wander(inference: GazeInference, amplitude_deg: float, noise: float,
+            seconds: float = 8.0) -> None:
+    """A head resting on the listener whose fitted line of sight wanders slowly, as a noisy
+    fit's low-pass does: out by `amplitude_deg` and back, every second."""
+    for i in range(round(seconds * 50)):
+        yaw = math.radians(amplitude_deg) * math.sin(math.pi * (i / 50)) ** 2
+        d = direction_from((_angles(FACE) + np.array([yaw, 0.0]))[None], FORWARD, LEFT)[0]
+        inference.step(i * 0.02, d, noise)
+
+
+def test_thresholds_grow_with_the_measured_noise() -> None:
+    # A 6 deg wander is a gaze shift to a clean fit's thresholds; at a noise ratio of 2.5
+    # (Human-Head's residual 2.5 times the clean one) the thresholds are 2.5x as large.
+    fixed = GazeInference(MODEL)
+    _wander(fixed, 6.0, noise=2.5)
+    assert fixed.movements > 0
+    scaled = GazeInference(dataclasses.replace(MODEL, noise_exponent=1.0))
+    _wander(scaled, 6.0, noise=2.5)
+    assert scaled.movements == 0
+    clean = GazeInference(dataclasses.replace(MODEL, noise_exponent=1.0))
+    _wander(clean, 6.0, noise=1.0)
+    assert clean.movements > 0  # a clean fit's thresholds are the configured ones
+
+
+def test_a_real_shift_survives_the_noise_scaling() -> None:
+    # The head turns 30, 12, 6 and 8 deg for these looks; at a noise ratio of 2 the
+    # thresholds double (min_move 8 deg): the two large turns are still gaze shifts, with
+    # their offsets kept; the two under 8 deg are now taken for noise (the price).
+    params = dataclasses.replace(MODEL, noise_exponent=1.0, confirm=True)
+    inference = GazeInference(params)
+    times, dirs, _looked = _look_sequence([FACE, PARTS[2], FACE, PARTS[4], FACE])
+    for t, d in zip(times, dirs, strict=True):
+        inference.step(float(t), d, 2.0)
+    assert inference.movements == 2
+    assert inference.undone == 0
+    assert _resolved(params, [FACE, PARTS[2], FACE])[0] == 2
+
+
+def test_a_movement_that_ends_where_it_began_is_undone() -> None:
+    # The head moves 6 deg away and back within one movement (no settle in between): noise,
+    # or a glance the head barely follows. With `confirm` its offset is taken back.
+    inference = GazeInference(dataclasses.replace(MODEL, confirm=True, settle_s=0.5))
+    base = direction_from(_angles(FACE)[None], FORWARD, LEFT)[0]
+    for i in range(150):
+        s = min(i, 40) / 20.0  # 0..2 over 0.8 s, then still
+        yaw = math.radians(6.0) * math.sin(math.pi * s / 2.0) ** 2 if s < 2.0 else 0.0
+        d = direction_from((_angles(FACE) + np.array([yaw, 0.0]))[None], FORWARD, LEFT)[0]
+        est = inference.step(i * 0.02, d)
+    assert inference.undone == 1 and inference.movements == 0
+    assert math.degrees(math.acos(min(1.0, float(est @ base)))) < 0.5
