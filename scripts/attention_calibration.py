@@ -134,7 +134,7 @@ def replay(scenario: Scenario, rec: dict[str, Any], params: AttentionParams,
         to = points[fr] - scenario.truth.position[fr].astype(np.float64)
         c = float(np.dot(to, est) / np.linalg.norm(to) / np.linalg.norm(est))
         errs.append(math.degrees(math.acos(max(-1.0, min(1.0, c)))))
-        f = attended_focus(pos, est, targets, len(parts), pointed, params, focus)
+        f = attended_focus(pos, est, targets, len(parts), pointed, params, focus, d)
         total += 1
         hits += int(f.target == want[truth_k])
     return {"median_deg": float(np.median(errs)), "on_target": hits / max(total, 1),

@@ -66,6 +66,10 @@ class AttentionParams:
     noise_exponent: float = 0.0
     """`min_move` and `settle_angle` grow as Human-Head's measured noise ratio (its fit
     residual over the clean one, ``percept/human_head_noise``) to this power [0: fixed]"""
+    arc_search: bool = False
+    """when no scene point is near the estimate, the one nearest the arc from the head's line
+    of sight to the estimate (within the focus's tolerance) is the one looked at: the eyes
+    went part of the model's way (an explainer who turns the head farther than the model)"""
     confirm: bool = False
     """a movement that ends less than the (scaled) `min_move` from where it started was the
     fit's noise, not a gaze shift: its offset is undone"""
@@ -229,11 +233,17 @@ def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
 
 
 def attended_focus(position: Any, direction: np.ndarray, targets: Any, n_parts: int,
-                   pointed: int, params: AttentionParams, focus_params: Any) -> GazeFocus:
+                   pointed: int, params: AttentionParams, focus_params: Any,
+                   head: Any = None) -> GazeFocus:
     """The gaze focus along the estimated line of sight; a pointed-at part (index < n_parts)
-    within `hand_tolerance` of it wins over the nearest scene point."""
+    within `hand_tolerance` of it wins over the nearest scene point. With `arc_search` and
+    the head's line of sight `head`, a focus on nothing becomes the scene point nearest the
+    arc from the head to the estimate, if within the focus's tolerance."""
     est = (float(direction[0]), float(direction[1]), float(direction[2]))
     focus = gaze_focus(position, est, targets, focus_params)
+    if focus.target < 0 and params.arc_search and head is not None and len(targets):
+        focus = _arc_focus(position, head, np.asarray(direction, dtype=np.float64), targets,
+                           focus_params.angular_tolerance, focus)
     if pointed < 0 or pointed >= n_parts or focus.target == pointed:
         return focus
     px, py, pz = (float(v) for v in np.asarray(position, dtype=np.float64).tolist())
@@ -247,6 +257,37 @@ def attended_focus(position: Any, direction: np.ndarray, targets: Any, n_parts: 
     if ang > params.hand_tolerance:
         return focus
     return GazeFocus(np.array([x, y, z]), pointed, ang)
+
+
+def _arc_focus(position: Any, head: Any, est: np.ndarray, targets: Any, tolerance: float,
+               otherwise: GazeFocus) -> GazeFocus:
+    """The target nearest in angle to the great-circle arc from `head` to `est` (both seen
+    from `position`), if within `tolerance`; else `otherwise`."""
+    a = _unit(np.asarray(head, dtype=np.float64))
+    b = _unit(est)
+    span = _angle(a, b)
+    n = np.cross(a, b)
+    nn = float(np.linalg.norm(n))
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or nn < 1e-9:
+        return otherwise
+    n /= nn
+    pos = np.asarray(position, dtype=np.float64)
+    best, best_d = -1, tolerance
+    for k, t in enumerate(np.asarray(targets, dtype=np.float64)):
+        u = _unit(t - pos)
+        if not np.all(np.isfinite(u)):
+            continue
+        off = float(np.dot(u, n))
+        proj = _unit(u - off * n)
+        if abs(_angle(a, proj) + _angle(proj, b) - span) < 1e-6:
+            d = math.asin(min(1.0, abs(off)))  # beside the arc
+        else:
+            d = min(_angle(u, a), _angle(u, b))  # past one of its ends
+        if d <= best_d:
+            best, best_d = k, d
+    if best < 0:
+        return otherwise
+    return GazeFocus(np.asarray(targets[best], dtype=np.float64), best, best_d)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -286,7 +327,7 @@ class AttentionMapProcess(GazeMapProcess):
             e: Vec3 = (float(est[0]), float(est[1]), float(est[2]))
             self.ctx.bus.publish(self._gaze_key, HeadPose(self.now, human.position, e, True))
         return attended_focus(human.position, est, targets, len(parts), pointed,
-                              p.attention, p.focus)
+                              p.attention, p.focus, human.direction)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

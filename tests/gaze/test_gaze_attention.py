@@ -187,3 +187,38 @@ def test_a_movement_that_ends_where_it_began_is_undone() -> None:
         est = inference.step(i * 0.02, d)
     assert inference.undone == 1 and inference.movements == 0
     assert math.degrees(math.acos(min(1.0, float(est @ base)))) < 0.5
+
+
+def _pointing(params: AttentionParams, seq: list[tuple[float, float, float]]) -> list[int]:
+    """The target each look resolves to for an explainer whose head points right at it
+    (the old explainer), with no hand on any part."""
+    inference = GazeInference(params)
+    out = []
+    for k, p in enumerate(seq):
+        seen = np.asarray(p) - HEAD
+        seen /= np.linalg.norm(seen)
+        prev = np.asarray(seq[k - 1]) - HEAD if k else seen
+        prev = prev / np.linalg.norm(prev)
+        for i in range(75):
+            d = prev + (seen - prev) * min(1.0, i / 15)  # a 0.3 s turn, then 1.2 s still
+            d /= np.linalg.norm(d)
+            est = inference.step(k * 1.5 + i / 50, d)
+        out.append(attended_focus(HEAD, est, TARGETS, ROBOT, -1, params, FOCUS, d).target)
+    return out
+
+
+def test_the_arc_search_finds_what_a_pointing_head_looks_at() -> None:
+    # The model's offset carries a head that points at its target past it, often onto no
+    # part at all; the arc from the head to the estimate still passes the part looked at.
+    seq = [FACE, PARTS[0], FACE, PARTS[1], FACE, PARTS[2], FACE, PARTS[3], FACE, PARTS[4],
+           FACE, PARTS[5]]
+    want = [ROBOT, 0, ROBOT, 1, ROBOT, 2, ROBOT, 3, ROBOT, 4, ROBOT, 5]
+
+    def right(got: list[int]) -> int:
+        return sum(g == w for g, w in zip(got, want, strict=True))
+
+    assert right(_pointing(MODEL, seq)) <= 2
+    assert right(_pointing(dataclasses.replace(MODEL, arc_search=True), seq)) >= 9
+    # an estimate that is on a scene point is left alone by the arc search
+    assert _resolved(dataclasses.replace(MODEL, arc_search=True), [FACE, PARTS[2], FACE]) \
+        == _resolved(MODEL, [FACE, PARTS[2], FACE])
