@@ -120,8 +120,17 @@ def replay(scenario: Scenario, rec: dict[str, Any], params: AttentionParams,
         m = _latest(n_t, t) if len(n_t) else -1
         ratio = noise[m][1] if m >= 0 else 1.0
         est = inf.step(t, d, ratio)
-        _, tp, tv = tips[j]
-        pts = [tuple(tp[q].tolist()) for q in range(2) if tv[q]]
+        if params.average_tips:
+            j0 = max(0, _latest(f_t, t - dt) + 1)
+            window = tips[j0:j + 1] or [tips[j]]
+        else:
+            window = [tips[j]]
+        pts = []
+        for q in range(2):
+            seen = [w[1][q] for w in window if w[2][q]]
+            if seen:
+                x, y, z = np.mean(np.asarray(seen), axis=0).tolist()
+                pts.append((x, y, z))
         pointed = pointed_part(pts, parts, params.hand_radius) if params.enabled else -1
         if pointed >= 0:
             seen = np.asarray(parts[pointed]) - np.asarray(pos)

@@ -75,6 +75,9 @@ class AttentionParams:
     fit's noise, not a gaze shift: its offset is undone"""
     hand_radius: float = 0.08
     """m: an index tip this close to a part points at it"""
+    average_tips: bool = False
+    """the index tips are the mean of every marker frame since the last step, not the newest
+    frame's (noisy markers put a single frame's tip centimetres off)"""
     hand_tolerance: float = math.radians(25.0)
     """rad: a pointed-at part this close to the estimate is the one looked at"""
     adapt: bool = True
@@ -221,6 +224,17 @@ class GazeInference:
         return _angle(hist[0][1], hist[-1][1]) < settle_angle
 
 
+def index_tips(frames: list[MarkerFrame]) -> list[Vec]:
+    """The index tips seen in `frames`, each the mean of its valid samples."""
+    out: list[Vec] = []
+    for i in (L_INDEX, R_INDEX):
+        seen = [f.positions[i] for f in frames if f.valid[i]]
+        if seen:
+            x, y, z = np.mean(np.asarray(seen, dtype=np.float64), axis=0).tolist()
+            out.append((x, y, z))
+    return out
+
+
 def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
     """The index of the part an index tip is within `radius` of (the nearest), -1 for none."""
     best, best_d = -1, radius
@@ -306,6 +320,8 @@ class AttentionMapProcess(GazeMapProcess):
         p: AttentionMapParams = self.params
         self.inference = GazeInference(p.attention)
         self._gaze_key = self.key(Category.PERCEPT, "human_gaze")
+        self._tips = self.stream(Category.SENSOR, "markers", MarkerFrame, maxsize=64) \
+            if p.attention.average_tips else None
 
     def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
               targets: Any) -> GazeFocus:
@@ -317,9 +333,9 @@ class AttentionMapProcess(GazeMapProcess):
         est = self.inference.step(now, human.direction, ratio)
         pointed = -1
         if p.attention.enabled:
-            tips = [tuple(frame.positions[i].astype(np.float64).tolist())
-                    for i in (L_INDEX, R_INDEX) if frame.valid[i]]
-            pointed = pointed_part(tips, parts, p.attention.hand_radius)
+            frames = self._tips.drain() if self._tips is not None else []
+            pointed = pointed_part(index_tips(frames or [frame]), parts,
+                                   p.attention.hand_radius)
         if pointed >= 0:
             seen = np.asarray(parts[pointed], dtype=np.float64) - np.asarray(human.position)
             self.inference.evidence(now, human.direction, _unit(seen))
