@@ -61,8 +61,7 @@ def test_the_head_ends_on_the_object(story: tuple) -> None:  # type: ignore[type
     to = knob - run.robot_pos[end]
     cos = np.sum(to * run.robot_dir[end], axis=1) / np.linalg.norm(to, axis=1)
     # This scripted explainer points the head itself at the knob; Gaze-Map's eye-head
-    # inference (docs/decisions/0110) takes a head turn for the tail of a larger gaze shift
-    # and, with no hand on a part to say otherwise, overshoots such a head by ~11 deg
-    # (under 10 with the inference off): a known cost of the inference on head-pointing
-    # explainers, left open in issue 15's note.
-    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 15.0
+    # inference (docs/decisions/0110) carries such a head past it, and with no hand on a
+    # part only the arc search (docs/decisions/0111) brings the focus back to the knob:
+    # 9.0 deg with it, 11.3 without (9.4 with the inference off).
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 10.0
