@@ -19,6 +19,7 @@ import dataclasses
 import itertools
 import json
 import math
+import os
 import pickle
 import sys
 import tempfile
@@ -37,6 +38,7 @@ from actors.gaze.attention import (
     pointed_part,
 )
 from actors.gaze.gazefocus import GazeFocusParams
+from actors.gaze.gazemap import GazeMap, GazeMapParams
 from actors.gaze.messages import HeadPose, MarkerFrame
 from actors.gaze.session import DEFAULT_CONFIG, run_scenario
 from actors.scenario import Scenario, load_config
@@ -44,6 +46,8 @@ from actors.scenario.generator import generate_for_seed
 from eica_async import Message, Sample
 
 KEEP = ("human_head", "robot_head")
+MAP = os.environ.get("ATTN_MAP") == "1"  # also step a gaze map on the focus (diagnostic)
+SNAP = os.environ.get("ATTN_SNAP") == "1"  # ... fed the scene point, not the ray's point
 GAZE_RATE_HZ = 20.0
 
 
@@ -106,6 +110,8 @@ def replay(scenario: Scenario, rec: dict[str, Any], params: AttentionParams,
     part_index = {n: i for i, n in enumerate(scenario.scene.parts)}
     want = np.array([part_index.get(n, len(parts) if n == "listener" else -1) for n in names])
     inf = GazeInference(params)
+    gmap = GazeMap(_configured_map()) if MAP else None
+    strong = 0
     errs, hits, total = [], 0, 0
     dt = 1.0 / GAZE_RATE_HZ
     for k in range(1, int(scenario.n_frames / scenario.rate_hz * GAZE_RATE_HZ)):
@@ -144,10 +150,19 @@ def replay(scenario: Scenario, rec: dict[str, Any], params: AttentionParams,
         c = float(np.dot(to, est) / np.linalg.norm(to) / np.linalg.norm(est))
         errs.append(math.degrees(math.acos(max(-1.0, min(1.0, c)))))
         f = attended_focus(pos, est, targets, len(parts), pointed, params, focus, d)
+        if gmap is not None:
+            at_robot = f.target == len(parts)
+            point = None if at_robot else (np.asarray(targets[f.target]) if SNAP and
+                                           f.target >= 0 else f.point)
+            gmap.step(point, t)
+            strong += int(gmap.max_weight() >= 5.0)
         total += 1
         hits += int(f.target == want[truth_k])
-    return {"median_deg": float(np.median(errs)), "on_target": hits / max(total, 1),
-            "movements": inf.movements}
+    out = {"median_deg": float(np.median(errs)), "on_target": hits / max(total, 1),
+           "movements": inf.movements}
+    if gmap is not None:
+        out["strong_map"] = strong / max(total, 1)  # Mutual-Attention's min_weight (5) met
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -215,6 +230,10 @@ def _configured_attention() -> AttentionParams:
     raw: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v
                            for k, v in _component_params("attention").items()}
     return AttentionParams(**raw)
+
+
+def _configured_map() -> GazeMapParams:
+    return GazeMapParams(**_component_params("map"))
 
 
 def _configured_focus() -> GazeFocusParams:
