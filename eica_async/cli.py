@@ -22,7 +22,7 @@ import structlog
 
 from . import runner
 from .argtypes import non_negative, positive
-from .config import SwarmConfig, load_config
+from .config import SwarmConfig, TransportSpec, load_config
 from .errors import EicaError, EscalationError
 from .logs import configure_logging
 from .node import Node, actor_status, raise_if_refused
@@ -186,7 +186,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     if (args.virtual or config.clock.mode == "virtual") and args.duration is None:
         # no source ends a run by itself: it would run forever at full CPU, saying nothing
         raise EicaError("a virtual-time run needs --duration (seconds of virtual time)")
+    config = in_one_process_if_virtual(config, args.virtual, args.group)
     return runner.run(_run_node, config, registry, virtual, args)
+
+
+def in_one_process_if_virtual(config: SwarmConfig, virtual_flag: bool,
+                              group: str | None) -> SwarmConfig:
+    """A virtual-time run of a config whose groups talk across processes, as one process.
+
+    Virtual time races ahead of a real network's delivery, so such a run would not be the
+    same twice: its groups run here over the in-process bus instead (encoding every message,
+    as between processes), and one line says so. One group alone cannot be run that way."""
+    if not (virtual_flag or config.clock.mode == "virtual") or config.transport.kind == "inproc":
+        return config
+    if group is not None:
+        raise EicaError(f"{config.file}: transport.kind is {config.transport.kind!r}: one group "
+                        "cannot run in virtual time (its peers would not keep to its clock); "
+                        "leave out --group to run every group in this process, or run in "
+                        "real time")
+    print(f"eica: virtual time: the groups of {config.file} ({', '.join(config.groups)}) run "
+          f"in this process over the in-process bus, not over {config.transport.kind}, so "
+          "the run is the same every time", file=sys.stderr)
+    local = TransportSpec(kind="inproc", roundtrip=True)
+    return dataclasses.replace(config, transport=local)
 
 
 async def _run_node(config: object, registry: ComponentRegistry, virtual: bool | None,
@@ -446,6 +468,8 @@ def cmd_record(args: argparse.Namespace) -> int:
                             "needs a transport that crosses processes ('zenoh')")
     elif (args.virtual or config.clock.mode == "virtual") and args.duration is None:
         raise EicaError("a virtual-time recording needs --duration")
+    else:
+        config = in_one_process_if_virtual(config, args.virtual, None)
 
     async def main() -> None:
         async with anyio.create_task_group() as tg:
