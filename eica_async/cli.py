@@ -137,6 +137,14 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
                           "CPU replays within ~1e-9, not bit for bit")
     rep.set_defaults(func=cmd_replay)
 
+    params = sub.add_parser("params", help="every config key: type, default, unit, meaning",
+                            description="The parameter reference, read from the code that "
+                            "checks each key (docs/parameters.md is its output).")
+    params.add_argument("kinds", nargs="*", metavar="KIND",
+                        help="only these component kinds (default: the runtime's sections "
+                             "and every kind this project ships)")
+    params.set_defaults(func=cmd_params)
+
     bench = sub.add_parser("bench", help="benchmarks that print figures")
     bench_sub = bench.add_subparsers(dest="suite", required=True)
     core = bench_sub.add_parser("core", help="scheduler, bus, timers, reflex latency")
@@ -155,7 +163,8 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     return parser
 
 
-BUILTIN_COMMANDS = frozenset({"run", "node", "launch", "status", "record", "replay", "bench"})
+BUILTIN_COMMANDS = frozenset({"run", "node", "launch", "status", "record", "replay", "params",
+                              "bench"})
 
 
 def _plugins_for(command: str | None) -> bool | str:
@@ -444,6 +453,17 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 
 FOXGLOVE_JSON_DEFAULT = ("state", "percept", "trace", "command", "reflex")
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    from .paramref import reference
+
+    registry = ComponentRegistry.with_plugins()
+    unknown = [k for k in args.kinds if registry.get(k) is None]
+    if unknown:
+        raise EicaError(f"no component kind {unknown[0]!r}; known: {', '.join(registry.names())}")
+    sys.stdout.write(reference(registry, args.kinds or None))
+    return 0
 
 
 def cmd_record(args: argparse.Namespace) -> int:

@@ -19,10 +19,15 @@ from .schema import build
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class ActorSpec:
+    #: the component kind (`eica params` lists them), e.g. "gaze.human_head"
     kind: str
+    #: the actor's name: its topics and status rows carry it
     name: str
+    #: the OS process (``eica launch``) it runs in
     group: str = "main"
+    #: EICA's attentionality: scales the polling rate (0 sleeps until woken)
     attentionality: float = 1.0
+    #: EICA's intentionality: the weight of a motor plan's commands at the integrator
     intentionality: float = 0.0
     #: ticks per second at attentionality 1 (default: the kind's own)
     rate_hz: float | None = None
@@ -40,10 +45,15 @@ class ActorSpec:
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class IntegratorSpec:
+    #: the action integrator's actor name (the executers take commands from it)
     name: str = "integrator"
+    #: the OS process it runs in
     group: str = "main"
+    #: integration cycles per second
     rate_hz: float = 100.0
+    #: level 1: plans whose intentionality is under this are muted
     threshold: float = 0.05
+    #: how each command channel combines its plans (select or blend)
     channels: dict[str, ChannelSpec] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -56,19 +66,25 @@ class IntegratorSpec:
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class ClockSpec:
+    #: "real": the wall clock; "virtual": discrete-event time, as fast as the CPU
     mode: Literal["real", "virtual"] = "real"
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class SchedulingSpec:
+    #: the shortest polling period any attentionality gives
     min_period_s: float = 0.0005
+    #: the longest (an attentionality near 0 polls this rarely)
     max_period_s: float = 60.0
+    #: how often each node publishes its actors' status (``eica status``)
     status_period_s: float = 1.0
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class SupervisionSpec:
+    #: restarts of a failing actor allowed within ``within_s`` before the node escalates
     max_restarts: int = 3
+    #: the window those restarts are counted over
     within_s: float = 10.0
 
 
@@ -83,8 +99,11 @@ class TransportSpec:
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class SwarmSpec:
+    #: the robot's name: every key is eica/<robot>/...
     robot: str = "robot"
+    #: the swarm's name (status, recordings)
     name: str = "swarm"
+    #: seeds every actor's random generator
     seed: int = 0
     #: groups that only components created at runtime live in (``eica launch`` starts them too)
     groups: tuple[str, ...] = ()
