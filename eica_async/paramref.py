@@ -13,10 +13,12 @@ from __future__ import annotations
 import ast
 import dataclasses
 import inspect
+import os
 import re
 import textwrap
 import typing
 from collections.abc import Iterable, Iterator
+from pathlib import Path
 from typing import Any
 
 from .actor import Actor
@@ -42,6 +44,7 @@ RUNTIME_SECTIONS: tuple[tuple[str, type], ...] = (
     ("actors[i]", ActorSpec),
 )
 
+_ROOT = str(Path(__file__).resolve().parents[1]) + os.sep
 _UNIT_PREFIX = re.compile(r"^([A-Za-z%/°^0-9]{1,8}):\s+")
 _SUFFIX_UNITS = (("_db_per_s", "dB/s"), ("_deg_per_s", "deg/s"), ("_rad_per_s", "rad/s"),
                  ("_m_per_s", "m/s"), ("_per_s", "1/s"), ("_ms", "ms"), ("_s", "s"),
@@ -112,6 +115,8 @@ def _value(v: Any) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
+        if v.startswith(_ROOT):  # a file of this checkout: where it is in any checkout
+            v = v[len(_ROOT):]
         return f'"{v}"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(x) for x in v) + "]"
