@@ -15,6 +15,7 @@ waking stream), so an actor blocked in I/O holds up no one else.
 from __future__ import annotations
 
 import asyncio
+import functools
 import heapq
 import math
 from abc import ABC, abstractmethod
@@ -141,17 +142,16 @@ class RealScheduler(Scheduler):
         h.poke()
 
     async def drive(self, h: Handle) -> None:
+        """Step ``h`` at its deadlines and on wakes until it is dropped. The wait between
+        is asyncio's own future and timer: an anyio ``Event`` and ``move_on_after`` each
+        tick cost several times the wait itself (a 500 Hz actor doing nothing took 12% of
+        a core on a loaded machine); anyio's are kept for another backend (trio)."""
         try:
             loop = asyncio.get_running_loop()
-        except RuntimeError:  # another backend (trio): anyio's primitives
-            await self._drive_anyio(h)
+        except RuntimeError:
+            wait = functools.partial(_wait_anyio, h)
         else:
-            await self._drive_asyncio(h, loop)
-
-    async def _drive_asyncio(self, h: Handle, loop: asyncio.AbstractEventLoop) -> None:
-        """The loop of ``_drive_anyio`` on asyncio's own future and timer: an anyio
-        ``Event`` and ``move_on_after`` each tick cost several times the wait itself
-        (a 500 Hz actor doing nothing took 12% of a core on a loaded machine)."""
+            wait = functools.partial(_wait, h, loop)
         clock = self.clock
         while not h.is_dropped:
             h.poked = False
@@ -161,36 +161,12 @@ class RealScheduler(Scheduler):
                 continue
             period = h.ticking.period()
             if period is None:
-                await _wait(h, loop, None)
+                await wait(None)
                 continue
             deadline = h.ticking.next_deadline
             delay = deadline - clock.now()
-            if delay > 0 and await _wait(h, loop, clock.to_real(delay)):
+            if delay > 0 and await wait(clock.to_real(delay)):
                 continue  # poked: attentionality, a wake or a drop changed the plan
-            if h.lateness is not None:
-                h.lateness.append(clock.now() - deadline)
-            await self._periodic(h, deadline)
-
-    async def _drive_anyio(self, h: Handle) -> None:
-        clock = self.clock
-        while not h.is_dropped:
-            if h.changed.is_set():
-                h.changed = anyio.Event()
-            if h.wake_pending:
-                h.wake_pending = False
-                await self._step(h)
-                continue
-            period = h.ticking.period()
-            if period is None:
-                await h.changed.wait()
-                continue
-            deadline = h.ticking.next_deadline
-            delay = deadline - clock.now()
-            if delay > 0:
-                with anyio.move_on_after(clock.to_real(delay)):
-                    await h.changed.wait()
-                if h.changed.is_set():
-                    continue
             if h.lateness is not None:
                 h.lateness.append(clock.now() - deadline)
             await self._periodic(h, deadline)
@@ -209,6 +185,16 @@ async def _wait(h: Handle, loop: asyncio.AbstractEventLoop, after_s: float | Non
         h.waiter = None
         if timer is not None:
             timer.cancel()
+    return h.poked
+
+
+async def _wait_anyio(h: Handle, after_s: float | None) -> bool:
+    """``_wait`` on anyio's primitives, for a backend other than asyncio."""
+    if h.poked:
+        return True
+    h.changed = anyio.Event()
+    with anyio.move_on_after(math.inf if after_s is None else after_s):
+        await h.changed.wait()
     return h.poked
 
 
