@@ -9,11 +9,12 @@ markers, never the controller's estimate). Nothing from the controller's interna
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from actors.evaluation.errors import EvaluationError
 from actors.evaluation.truth import HumanTruth, human_truth_at
 from actors.gaze.run import GazeRun
-from actors.scenario import Scenario, Tolerances, behaviour_metrics
+from actors.scenario import Scenario, Tolerances, behaviour_series
 
 
 def run_metrics(run: GazeRun, scenario: Scenario, tolerances: Tolerances,
@@ -35,10 +36,22 @@ def run_figures(run: GazeRun, scenario: Scenario, tolerances: Tolerances,
                               "produced no head pose")
     if np.any(np.diff(times) < 0):
         raise EvaluationError(f"run of {run.scenario!r}: head pose times go backwards")
-    end = max(float(run.robot_s), float(times[-1]))
-    grid = np.arange(times[0], end, 1.0 / rate_hz)
+    return head_figures(times, run.robot_pos, run.robot_dir, float(run.robot_s), scenario,
+                        tolerances, rate_hz)
+
+
+def head_figures(times: npt.NDArray[np.float64], position: npt.ArrayLike,
+                 direction: npt.ArrayLike, end_s: float, scenario: Scenario,
+                 tolerances: Tolerances, rate_hz: float) -> tuple[dict[str, float], HumanTruth]:
+    """Percent of time in each behaviour of a robot head pose series (``times`` ascending,
+    ``position``/``direction`` (T, 3)) from its first sample to ``end_s``, against the
+    scenario's truth; the pose is held (zero-order) on a uniform grid, so the figures are
+    shares of time whatever the publisher's rate. The one measurement the evaluation and
+    ``eica view`` share."""
+    grid = np.arange(times[0], max(end_s, float(times[-1])), 1.0 / rate_hz)
     i = np.clip(np.searchsorted(times, grid, side="right") - 1, 0, times.size - 1)
-    truth = human_truth_at(scenario, grid, run.robot_pos[i])
+    pos, dirs = np.asarray(position)[i], np.asarray(direction)[i]
+    truth = human_truth_at(scenario, grid, pos)
     _, objects = scenario.scene.objects()
-    return behaviour_metrics(run.robot_pos[i], run.robot_dir[i], truth.position,
-                             truth.direction, objects, tolerances), truth
+    series = behaviour_series(pos, dirs, truth.position, truth.direction, objects, tolerances)
+    return series.percentages(), truth

@@ -14,7 +14,6 @@ from actors.scenario.generator import (
 from actors.scenario.metrics import (
     BehaviourSeries,
     Tolerances,
-    behaviour_metrics,
     behaviour_series,
     human_pose_at,
 )
@@ -48,7 +47,6 @@ __all__ = [
     "Scene",
     "Sound",
     "Tolerances",
-    "behaviour_metrics",
     "behaviour_series",
     "builtin_scenario",
     "builtin_scenarios",

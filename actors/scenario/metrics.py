@@ -100,20 +100,6 @@ def behaviour_series(
     )
 
 
-def behaviour_metrics(
-    robot_pos: npt.ArrayLike,
-    robot_dir: npt.ArrayLike,
-    human_pos: npt.ArrayLike,
-    human_dir: npt.ArrayLike,
-    objects: npt.ArrayLike | Mapping[str, npt.ArrayLike],
-    tolerances: Tolerances,
-) -> dict[str, float]:
-    """Percent of time in mutual gaze, gaze toward the instructor, mutual attention (and the
-    human's own looking at the robot, as a check of the input)."""
-    series = behaviour_series(robot_pos, robot_dir, human_pos, human_dir, objects, tolerances)
-    return series.percentages()
-
-
 def human_pose_at(scenario: Scenario, times: npt.ArrayLike) -> tuple[F64, F64]:
     """The scenario's true head position and the eyes' line of sight at `times` (nearest
     frame): where the explainer looks, which is not where his head points when the eyes

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from actors.evaluation.truth import human_truth_at
+from actors.evaluation.measure import head_figures
 from actors.gaze.player import PlayerParams, load_source
-from actors.scenario import Scenario, Tolerances, behaviour_metrics
+from actors.scenario import Scenario, Tolerances
 from actors.scenario import load_config as load_scenario_config
 from eica_async.config import SwarmConfig
 from eica_async.schema import build
@@ -51,9 +51,5 @@ def behaviour_figures(head: HeadSeries, scenario: Scenario, tolerances: Toleranc
     """
     if len(head) == 0:
         raise ViewerError("the run has no valid robot head pose")
-    grid = np.arange(head.t[0], max(end_s, float(head.t[-1])), 1.0 / rate_hz)
-    i = np.clip(np.searchsorted(head.t, grid, side="right") - 1, 0, len(head) - 1)
-    truth = human_truth_at(scenario, grid, head.position[i])
-    _, objects = scenario.scene.objects()
-    return behaviour_metrics(head.position[i], head.direction[i], truth.position,
-                             truth.direction, objects, tolerances)
+    return head_figures(np.asarray(head.t, dtype=np.float64), head.position, head.direction,
+                        end_s, scenario, tolerances, rate_hz)[0]

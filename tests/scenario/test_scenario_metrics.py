@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -8,7 +10,6 @@ from actors.scenario import (
     ScenarioConfig,
     ScenarioError,
     Tolerances,
-    behaviour_metrics,
     behaviour_series,
     human_pose_at,
 )
@@ -19,6 +20,10 @@ KNOB = np.array([0.45, 0.40, 0.85])
 LCD = np.array([0.38, 0.58, 1.00])
 OBJECTS = {"knob": KNOB, "lcd": LCD}
 TOL = Tolerances(face=np.radians(12.0), object=np.radians(10.0))
+
+
+def _metrics(*args: Any) -> dict[str, float]:
+    return behaviour_series(*args).percentages()
 
 
 def _toward(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
@@ -35,23 +40,23 @@ def _rotated(d: np.ndarray, deg: float) -> np.ndarray:
 
 
 def test_both_looking_at_each_other_is_mutual_gaze() -> None:
-    m = behaviour_metrics(ROBOT, _toward(ROBOT, HUMAN), HUMAN, _toward(HUMAN, ROBOT), OBJECTS, TOL)
+    m = _metrics(ROBOT, _toward(ROBOT, HUMAN), HUMAN, _toward(HUMAN, ROBOT), OBJECTS, TOL)
     assert m["gaze_toward_instructor"] == 100.0
     assert m["mutual_gaze"] == 100.0
     assert m["mutual_attention"] == 0.0
 
 
 def test_robot_at_face_while_human_looks_at_the_machine() -> None:
-    m = behaviour_metrics(ROBOT, _toward(ROBOT, HUMAN), HUMAN, _toward(HUMAN, KNOB), OBJECTS, TOL)
+    m = _metrics(ROBOT, _toward(ROBOT, HUMAN), HUMAN, _toward(HUMAN, KNOB), OBJECTS, TOL)
     assert m["gaze_toward_instructor"] == 100.0
     assert m["mutual_gaze"] == 0.0
 
 
 def test_both_at_the_same_object_is_mutual_attention() -> None:
-    same = behaviour_metrics(ROBOT, _toward(ROBOT, KNOB), HUMAN, _toward(HUMAN, KNOB), OBJECTS,
+    same = _metrics(ROBOT, _toward(ROBOT, KNOB), HUMAN, _toward(HUMAN, KNOB), OBJECTS,
                              TOL)
     assert same["mutual_attention"] == 100.0 and same["gaze_toward_instructor"] == 0.0
-    other = behaviour_metrics(ROBOT, _toward(ROBOT, KNOB), HUMAN, _toward(HUMAN, LCD), OBJECTS,
+    other = _metrics(ROBOT, _toward(ROBOT, KNOB), HUMAN, _toward(HUMAN, LCD), OBJECTS,
                               TOL)
     assert other["mutual_attention"] == 0.0
 
@@ -59,8 +64,8 @@ def test_both_at_the_same_object_is_mutual_attention() -> None:
 def test_tolerance_boundary() -> None:
     d = _toward(ROBOT, HUMAN)
     human = _toward(HUMAN, ROBOT)
-    inside = behaviour_metrics(ROBOT, _rotated(d, 11.5), HUMAN, human, OBJECTS, TOL)
-    outside = behaviour_metrics(ROBOT, _rotated(d, 12.5), HUMAN, human, OBJECTS, TOL)
+    inside = _metrics(ROBOT, _rotated(d, 11.5), HUMAN, human, OBJECTS, TOL)
+    outside = _metrics(ROBOT, _rotated(d, 12.5), HUMAN, human, OBJECTS, TOL)
     assert inside["gaze_toward_instructor"] == 100.0
     assert outside["gaze_toward_instructor"] == 0.0
 
@@ -85,10 +90,10 @@ def test_series_over_time_and_percentages() -> None:
 
 
 def test_zero_direction_is_not_looking_and_bad_shapes_are_rejected() -> None:
-    m = behaviour_metrics(ROBOT, np.zeros(3), HUMAN, _toward(HUMAN, ROBOT), OBJECTS, TOL)
+    m = _metrics(ROBOT, np.zeros(3), HUMAN, _toward(HUMAN, ROBOT), OBJECTS, TOL)
     assert m["gaze_toward_instructor"] == 0.0
     with pytest.raises(ScenarioError):
-        behaviour_metrics(np.zeros((5, 3)), np.ones((4, 3)), HUMAN, HUMAN, OBJECTS, TOL)
+        _metrics(np.zeros((5, 3)), np.ones((4, 3)), HUMAN, HUMAN, OBJECTS, TOL)
 
 
 def test_metrics_from_the_scenario_truth(short: Scenario, config: ScenarioConfig) -> None:
@@ -99,7 +104,7 @@ def test_metrics_from_the_scenario_truth(short: Scenario, config: ScenarioConfig
     tol = Tolerances.from_config(config.metrics)
     robot_dir = hp - ROBOT
     names, objects = short.scene.objects()
-    m = behaviour_metrics(short.scene.robot_face, robot_dir, hp, hd, objects, tol)
+    m = _metrics(short.scene.robot_face, robot_dir, hp, hd, objects, tol)
     assert m["gaze_toward_instructor"] == 100.0
     assert m["mutual_gaze"] == pytest.approx(m["human_looks_at_robot"])
     assert 20.0 < m["mutual_gaze"] < 70.0
