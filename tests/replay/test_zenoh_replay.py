@@ -153,8 +153,9 @@ def test_replay_across_processes_at_speed(router: str, tmp_path: Path,
     """The example golden through example-distributed.toml: the sensor group replays here,
     motion and plans are `eica node --follow-clock` processes; at 2x speed the startle
     reflex fires at the recorded bangs within TIME_TOL_S, and the executer's and the plans'
-    message counts are within 25% of the recorded ones (real time on a shared 2-core
-    machine: a loaded node runs fewer cycles)."""
+    messages come all the way through: in every second of the recording, and never more of
+    them than were recorded (their number is the nodes' cycles, which a loaded machine cuts:
+    599 commands were recorded and 377 replayed at load 9, so the count is no test)."""
     golden = GOLDEN["example-6s.mcap"]
     path = _on(ROOT / "configs" / "example-distributed.toml", router, tmp_path)
     config = load_config(path, REGISTRY)
@@ -172,5 +173,9 @@ def test_replay_across_processes_at_speed(router: str, tmp_path: Path,
     offsets = [min(abs(f - b) for b in bangs) for f in fired]
     assert all(o < TIME_TOL_S for o in offsets), offsets
     for topic in ("command/head", "action/sweep", "trace/head"):
-        n_rec, n_rep = len(recorded.by_topic[topic]), len(replayed.by_topic.get(topic, []))
-        assert abs(n_rep - n_rec) <= 0.25 * n_rec, (topic, n_rec, n_rep)
+        rec = [t for t, _ in recorded.by_topic[topic]]
+        rep = [t for t, _ in replayed.by_topic.get(topic, [])]
+        assert len(rep) <= 1.2 * len(rec), (topic, len(rec), len(rep))  # nothing doubled
+        seconds = range(int(min(rec)), int(max(rec)))
+        silent = [s for s in seconds if not any(s <= t < s + 1 for t in rep)]
+        assert not silent, (topic, silent)
