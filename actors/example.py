@@ -17,12 +17,22 @@ from eica_async import (
     Category,
     ChannelCommand,
     Executer,
+    InputPort,
     MotorPlan,
     Process,
     Reflex,
     Sample,
     Stream,
+    Topic,
+    channel,
 )
+
+# The example's topics, declared once: its actors name them by import.
+#: the pretend head: {yaw, pitch} in rad
+HEAD = channel("head", "the pretend head's {yaw, pitch} (rad)")
+SOUND = Topic(Category.SENSOR, "sound", Sample, "the pretend microphone's level")
+#: the logging executer's pretend head, on state/<its name>
+HEAD_STATE = Topic(Category.STATE, "{actor}", Sample, "the pretend head's state")
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -36,11 +46,12 @@ class Sweep(MotorPlan):
 
     Params: ClassVar[type[Any]] = SweepParams
     base_rate_hz: ClassVar[float] = 50.0
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD,)
 
     async def step(self) -> None:
         p: SweepParams = self.params
         yaw = p.amplitude_rad * math.sin(2 * math.pi * self.now / p.period_s)
-        self.act("head", {"yaw": yaw, "pitch": 0.0})
+        self.act(HEAD, {"yaw": yaw, "pitch": 0.0})
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -54,10 +65,11 @@ class Fixate(MotorPlan):
 
     Params: ClassVar[type[Any]] = FixateParams
     base_rate_hz: ClassVar[float] = 50.0
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD,)
 
     async def step(self) -> None:
         p: FixateParams = self.params
-        self.act("head", {"yaw": p.yaw_rad, "pitch": p.pitch_rad})
+        self.act(HEAD, {"yaw": p.yaw_rad, "pitch": p.pitch_rad})
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -74,6 +86,8 @@ class Steer(Process):
 
     Params: ClassVar[type[Any]] = SteerParams
     base_rate_hz: ClassVar[float] = 10.0
+    #: the extra plan it creates and drops at run time
+    creates: ClassVar[tuple[str, ...]] = ("example.fixate",)
 
     async def on_start(self) -> None:
         self._extra = "idle"
@@ -106,6 +120,7 @@ class NoiseSource(Process):
     Params: ClassVar[type[Any]] = NoiseParams
     base_rate_hz: ClassVar[float] = 100.0
     replay_source: ClassVar[bool] = True
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (SOUND,)
 
     async def on_start(self) -> None:
         self._last = -math.inf  # time of the previous sample
@@ -119,7 +134,7 @@ class NoiseSource(Process):
         bang = phase < 0.02 or now - phase > self._last
         level = p.loudness if bang and now - phase > 0.5 else 0.0
         self._last = now
-        self.publish(Category.SENSOR, "sound", Sample(now, {"level": level}))
+        self.publish(SOUND, Sample(now, {"level": level}))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -135,18 +150,20 @@ class Startle(Reflex):
     """On a loud sound, snap the head to the front for a moment."""
 
     Params: ClassVar[type[Any]] = StartleParams
+    input_ports: ClassVar[tuple[InputPort, ...]] = (SOUND,)
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD,)
 
     async def on_start(self) -> None:
         # Every sample, not the latest: across processes samples can arrive together,
         # and a quiet one must not hide the bang before it.
-        self._sound: Stream[Sample] = self.stream(Category.SENSOR, "sound", Sample, maxsize=64)
+        self._sound: Stream[Sample] = self.stream(SOUND, maxsize=64)
 
     async def step(self) -> None:
         p: StartleParams = self.params
         oldest = self.now - p.max_age_s
         if any(s.values.get("level", 0.0) > p.threshold and s.stamp >= oldest
                for s in self._sound.drain()):
-            self.react("head", {"yaw": 0.0}, hold=p.hold_s)
+            self.react(HEAD, {"yaw": 0.0}, hold=p.hold_s)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -173,6 +190,7 @@ class LoggingExecuter(Executer):
 
     Params: ClassVar[type[Any]] = LoggingExecuterParams
     base_rate_hz: ClassVar[float] = 100.0
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD_STATE,)
 
     async def on_start(self) -> None:
         await super().on_start()
@@ -218,7 +236,7 @@ class LoggingExecuter(Executer):
         if self.params.publish_state:
             state = {**self.position, "holding": float(self.holding),
                      "applied": float(len(self.applied))}
-            self.publish(Category.STATE, self.name, Sample(now, state))
+            self.publish(HEAD_STATE, Sample(now, state))
 
 
 COMPONENTS = {

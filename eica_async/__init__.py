@@ -15,7 +15,7 @@ if "structlog" not in _sys.modules and "rich" not in _sys.modules:
     finally:
         del _sys.modules["rich"]
 
-from .actor import Actor, ActorContext, Kind, NoParams
+from .actor import Actor, ActorContext, InputPort, Kind, NoParams
 from .bus import Bus, Overflow, Slot, Stream
 from .clock import Clock, FollowedClock, RealClock, VirtualClock
 from .codec import Codec, Limits
@@ -60,7 +60,7 @@ from .messages import (
 from .node import Node
 from .paths import ConfigPath, FileOrName
 from .registry import ComponentRegistry
-from .topics import Category, QoS
+from .topics import Category, OptionalInput, QoS, Topic, channel, optional
 from .transport import Transport, TransportStats
 
 __all__ = [
@@ -93,6 +93,7 @@ __all__ = [
     "Executer",
     "FileOrName",
     "FollowedClock",
+    "InputPort",
     "IntegratorTrace",
     "Kind",
     "Limits",
@@ -102,6 +103,7 @@ __all__ = [
     "MotorPlan",
     "NoParams",
     "Node",
+    "OptionalInput",
     "Overflow",
     "PermissionDenied",
     "Process",
@@ -117,14 +119,17 @@ __all__ = [
     "Slot",
     "Stream",
     "SwarmConfig",
+    "Topic",
     "TraceEntry",
     "Transport",
     "TransportError",
     "TransportStats",
     "UnknownMessageType",
     "VirtualClock",
+    "channel",
     "config_from_mapping",
     "integrate",
     "load_config",
     "message",
+    "optional",
 ]

@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from enum import StrEnum
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 import structlog
@@ -20,10 +20,29 @@ from .bus import Bus, Overflow, Slot, Stream
 from .clock import Clock
 from .errors import PermissionDenied
 from .messages import Action, Message, ReflexAction
-from .topics import Category, category_of
+from .topics import ACTOR, Category, OptionalInput, Topic, category_of, intersects
 from .transport import Subscription
 
 M = TypeVar("M", bound=Message)
+
+#: an input port: a topic, or ``optional(topic)`` for one the actor does without
+InputPort = Topic[Any] | OptionalInput[Any]
+
+
+class Creation(Protocol):
+    """What a kind says it will create at run time (``Actor.will_create``): enough for the graph
+    check at load to place the component and check its ports."""
+
+    @property
+    def kind(self) -> str: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def group(self) -> str: ...
+    @property
+    def rate_hz(self) -> float | None: ...
+    @property
+    def params(self) -> dict[str, Any]: ...
 
 
 class Kind(StrEnum):
@@ -53,6 +72,8 @@ class ActorContext:
     stats: dict[str, int] = dataclasses.field(default_factory=dict)
     #: ends the whole run with a result (the node's ``end_run``); None outside a node
     end: Callable[[str, Any], None] | None = None
+    #: the config's integrator, whose liveliness an executer watches (``Executer.commander``)
+    commander: str = "integrator"
 
 
 _ACTION_CATEGORIES = frozenset({Category.ACTION, Category.REFLEX})
@@ -65,6 +86,12 @@ class Actor:
     base_rate_hz: ClassVar[float] = 10.0
     #: a sensor source: replay stands in for it with the recorded inputs
     replay_source: ClassVar[bool] = False
+    #: the topics this kind reads (``optional(t)`` for one it does without); the config's
+    #: graph check (``eica_async.graph``) finds a producer for every other one
+    input_ports: ClassVar[tuple[InputPort, ...]] = ()
+    #: the topics this kind publishes (``publish`` refuses any other); for a motor plan or a
+    #: reflex, a ``command`` topic is a channel it acts (``act``) or reacts (``react``) on
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = ()
 
     def __init__(self, ctx: ActorContext, params: Any) -> None:
         self.ctx = ctx
@@ -73,11 +100,26 @@ class Actor:
         self.inputs: list[Stream[Any] | Slot[Any]] = []
         #: other subscriptions (presence watches...) closed with the inputs
         self.closers: list[Subscription] = []
+        #: keys ``publish`` has found among the declared outputs (checked once each)
+        self._declared: set[str] = set()
         self._log = structlog.get_logger("eica.actor").bind(actor=ctx.name, kind=self.kind.value)
 
     @classmethod
     def check_params(cls, params: Any, registry: Any, file: str, path: str) -> None:
         """Further checks at config load (e.g. of components this actor will create)."""
+
+    @classmethod
+    def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:
+        """Inputs and outputs with these parameters (default: the class's declared ports);
+        a kind whose topics depend on its parameters (the integrator's channels) overrides
+        it."""
+        return cls.input_ports, cls.output_ports
+
+    @classmethod
+    def will_create(cls, params: Any) -> tuple[Creation, ...]:
+        """The components this actor creates at run time with these parameters, so that
+        the graph check at load sees them (``gaze.setup``'s components)."""
+        return ()
 
     # --- lifecycle hooks ------------------------------------------------------
     async def on_start(self) -> None:
@@ -113,28 +155,48 @@ class Actor:
             raise RuntimeError(f"{self.name}: end_run outside a node")
         self.ctx.end(self.name, result)
 
-    def key(self, category: Category | str, name: str) -> str:
-        return self.ctx.bus.key(category, name)
+    def key(self, topic: Topic[Any]) -> str:
+        """The full key of ``topic`` (``{actor}`` in its name is this actor's name), for a
+        hot path that publishes on the bus directly."""
+        name = topic.name.replace(ACTOR, self.ctx.name) if ACTOR in topic.name else topic.name
+        return self.ctx.bus.key(topic.category, name)
 
-    def slot(self, category: Category | str, name: str, kind: type[M]) -> Slot[M]:
-        """The latest value on ``eica/<robot>/<category>/<name>`` (name may be a wildcard)."""
-        slot = self.ctx.bus.slot(self.key(category, name), kind)
+    def slot(self, topic: Topic[M]) -> Slot[M]:
+        """The latest value on ``topic`` (its name may be a wildcard)."""
+        slot = self.ctx.bus.slot(self.key(topic), topic.msg_type)
         self.inputs.append(slot)
         return slot
 
-    def stream(self, category: Category | str, name: str, kind: type[M], maxsize: int = 256,
+    def stream(self, topic: Topic[M], maxsize: int = 256,
                overflow: Overflow = Overflow.DROP_OLDEST, wake: bool = False) -> Stream[M]:
-        """Every message, bounded; ``wake=True`` steps this actor as soon as one arrives."""
+        """Every message on ``topic``, bounded; ``wake=True`` steps this actor as soon as one
+        arrives."""
         on_push = self.ctx.wake if wake else None
-        stream = self.ctx.bus.stream(self.key(category, name), kind, maxsize, overflow, on_push)
+        stream = self.ctx.bus.stream(self.key(topic), topic.msg_type, maxsize, overflow,
+                                     on_push)
         self.inputs.append(stream)
         return stream
 
-    def publish(self, category: Category | str, name: str, msg: Message) -> None:
-        """Publish an observation or percept; actions have their own, guarded, paths."""
-        key = self.key(category, name)
+    def publish(self, topic: Topic[M], msg: M) -> None:
+        """Publish an observation or percept on one of this kind's ``output_ports``; actions
+        have their own, guarded, paths."""
+        key = self.key(topic)
+        if key not in self._declared:
+            self._check_declared(topic, key)
         if isinstance(msg, Action | ReflexAction) or category_of(key) in _ACTION_CATEGORIES:
             raise PermissionDenied(
                 f"{self.name}: a {self.kind.value} cannot publish actions; "
                 "only motor plans (act) and reflexes (react) can")
         self.ctx.bus.publish(key, msg)
+
+    def _check_declared(self, topic: Topic[Any], key: str) -> None:
+        """``topic`` must be one of the kind's outputs, so the graph drawn from the
+        declarations (``eica graph``) is the graph that runs."""
+        _, outputs = type(self).ports(self.params)
+        if any(intersects(self.key(out), key) for out in outputs):
+            self._declared.add(key)
+            return
+        declared = ", ".join(o.path for o in outputs) or "none"
+        raise PermissionDenied(
+            f"{self.name}: publishes {topic.path}, which {type(self).__name__} does not "
+            f"declare in output_ports (declared: {declared})")

@@ -21,7 +21,11 @@ from .kinds import MotorPlan, Process, Reflex
 from .messages import ReflexAction, Sample
 from .node import Node
 from .registry import ComponentRegistry
-from .topics import Category
+from .topics import Category, Topic, channel
+
+BENCH = Topic(Category.PERCEPT, "bench", Sample)
+BANG = Topic(Category.SENSOR, "bang", Sample)
+HEAD = channel("head")
 
 PAYLOAD = {"a": 0.125, "b": 1.5, "c": -2.25, "d": 3.0, "e": 4.75}  # ~100 bytes encoded
 
@@ -33,9 +37,10 @@ class Idle(Process):
 
 class Sender(Process):
     batch: ClassVar[int] = 200
+    output_ports = (BENCH,)
 
     async def step(self) -> None:
-        key = self.key(Category.PERCEPT, "bench")
+        key = self.key(BENCH)
         publish = self.ctx.bus.publish
         msg = Sample(self.now, PAYLOAD)
         for _ in range(self.batch):
@@ -43,8 +48,10 @@ class Sender(Process):
 
 
 class Receiver(Process):
+    input_ports = (BENCH,)
+
     async def on_start(self) -> None:
-        self.inbox: Stream[Sample] = self.stream(Category.PERCEPT, "bench", Sample, maxsize=10_000,
+        self.inbox: Stream[Sample] = self.stream(BENCH, maxsize=10_000,
                                                  overflow=Overflow.DROP_NEWEST)
         self.got = 0
 
@@ -55,17 +62,22 @@ class Receiver(Process):
 class Stimulus(Process):
     """Publishes a 'bang' carrying its own time, at irregular moments."""
 
+    output_ports = (BANG,)
+
     async def step(self) -> None:
-        self.publish(Category.SENSOR, "bang", Sample(self.now, {"level": 1.0}))
+        self.publish(BANG, Sample(self.now, {"level": 1.0}))
 
 
 class FastReflex(Reflex):
+    input_ports = (BANG,)
+    output_ports = (HEAD,)
+
     async def on_start(self) -> None:
-        self.bangs = self.stream(Category.SENSOR, "bang", Sample, wake=True)
+        self.bangs = self.stream(BANG, wake=True)
 
     async def step(self) -> None:
         for s in self.bangs.drain():
-            self.react("head", {"yaw": s.stamp}, hold=0.1)
+            self.react(HEAD, {"yaw": s.stamp}, hold=0.1)
 
 
 class LatencyExecuter(Executer):
@@ -78,8 +90,10 @@ class LatencyExecuter(Executer):
 
 
 class Plan(MotorPlan):
+    output_ports = (HEAD,)
+
     async def step(self) -> None:
-        self.act("head", {"yaw": 0.1})
+        self.act(HEAD, {"yaw": 0.1})
 
 
 KINDS = {"b.idle": Idle, "b.send": Sender, "b.recv": Receiver, "b.stim": Stimulus,

@@ -172,8 +172,13 @@ def config_from_mapping(data: dict[str, Any], file: str = "<memory>",
     cfg = dataclasses.replace(cfg, extra=extra, file=file)
     _check_names(cfg)
     if registry is not None:
-        for i, spec in enumerate(cfg.actors):
-            registry.params_for(spec.kind, spec.params, file, f"actors[{i}]")
+        from .graph import build_graph  # the graph reads the config's types
+
+        built = {f"actors[{i}]": registry.params_for(spec.kind, spec.params, file,
+                                                     f"actors[{i}]")
+                 for i, spec in enumerate(cfg.actors)}
+        # every input fed, types agreeing, one producer per command channel: before it runs
+        build_graph(cfg, registry, built)
     return cfg
 
 

@@ -14,10 +14,10 @@ import dataclasses
 import math
 from typing import ClassVar
 
-from .actor import Actor, Kind
+from .actor import Actor, InputPort, Kind
 from .bus import Overflow
 from .messages import ChannelCommand, Command, EStop, EStopReset, ReflexAction, SafeStop
-from .topics import Category
+from .topics import COMMANDS, REFLEXES, SAFETY, Category, optional
 
 
 @dataclasses.dataclass(slots=True)
@@ -32,21 +32,27 @@ class Hold:
 class Executer(Actor):
     kind: ClassVar[Kind] = Kind.EXECUTER
     base_rate_hz: ClassVar[float] = 200.0
-    #: the actor whose liveliness says the robot is being commanded
-    commander: ClassVar[str] = "integrator"
+    #: the integrator's commands, reflexes on the priority path, e-stops (``eica estop``)
+    input_ports: ClassVar[tuple[InputPort, ...]] = (COMMANDS, optional(REFLEXES),
+                                                    optional(SAFETY))
     #: commands that, arriving while the commander is reported lost, show it is back
     #: (see ``_command_while_lost``)
     commands_to_resume: ClassVar[int] = 10
     #: the widest value any degree of freedom may be commanded to (``limits`` narrows it)
     max_abs_value: ClassVar[float] = 1e6
 
+    @property
+    def commander(self) -> str:
+        """The actor whose liveliness says the robot is being commanded: the config's
+        integrator (the node passes its name in; the graph check at load makes sure there
+        is one)."""
+        return self.ctx.commander
+
     async def on_start(self) -> None:
-        self._commands = self.stream(Category.COMMAND, "*", ChannelCommand, maxsize=256,
-                                     overflow=Overflow.DROP_OLDEST)
-        self._reflexes = self.stream(Category.REFLEX, "*", ReflexAction, maxsize=256,
-                                     overflow=Overflow.DROP_NEWEST, wake=True)
-        self._safety = self.stream(Category.SAFETY, "*", EStop | EStopReset | SafeStop,  # type: ignore[arg-type]
-                                   maxsize=64, overflow=Overflow.DROP_NEWEST, wake=True)
+        self._commands = self.stream(COMMANDS, maxsize=256, overflow=Overflow.DROP_OLDEST)
+        self._reflexes = self.stream(REFLEXES, maxsize=256, overflow=Overflow.DROP_NEWEST,
+                                     wake=True)
+        self._safety = self.stream(SAFETY, maxsize=64, overflow=Overflow.DROP_NEWEST, wake=True)
         self.latest: dict[str, ChannelCommand] = {}
         self.holds: dict[str, dict[str, Hold]] = {}   # channel -> dof -> hold
         self.commander_alive: bool | None = None
@@ -59,7 +65,7 @@ class Executer(Actor):
         # from the first step on, when the subclass's on_start has set up what the hook uses
         self._watching = True
         watch = self.ctx.bus.transport.watch_presence(
-            self.key(Category.ALIVE, self.commander), self._presence)
+            self.ctx.bus.key(Category.ALIVE, self.commander), self._presence)
         self.closers.append(watch)
 
     def _presence(self, _name: str, alive: bool) -> None:

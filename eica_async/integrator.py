@@ -16,10 +16,11 @@ import operator
 from collections.abc import Iterable
 from typing import Any, ClassVar, Literal
 
-from .actor import Actor, Kind
+from .actor import Actor, InputPort, Kind
 from .bus import Overflow
 from .messages import Action, ChannelCommand, Command, IntegratorTrace, TraceEntry
-from .topics import Category
+from .topics import ACTIONS, TRACES, Category, Topic
+from .topics import channel as command_channel
 
 Mode = Literal["select", "blend"]
 
@@ -120,11 +121,18 @@ class ActionIntegrator(Actor):
     kind: ClassVar[Kind] = Kind.INTEGRATOR
     Params: ClassVar[type[Any]] = IntegratorParams
     base_rate_hz: ClassVar[float] = 100.0
+    input_ports: ClassVar[tuple[InputPort, ...]] = (ACTIONS,)
+
+    @classmethod
+    def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:
+        """One command and one trace per configured channel."""
+        names = sorted(params.channels)
+        return cls.input_ports, (*(command_channel(n) for n in names),
+                                 *(TRACES.named(n) for n in names))
 
     async def on_start(self) -> None:
         self.params: IntegratorParams
-        self._actions = self.stream(Category.ACTION, "**", Action, maxsize=4096,
-                                    overflow=Overflow.DROP_OLDEST)
+        self._actions = self.stream(ACTIONS, maxsize=4096, overflow=Overflow.DROP_OLDEST)
         self._latest: dict[tuple[str, str], Action] = {}
         self.rejected = 0
 
@@ -143,9 +151,9 @@ class ActionIntegrator(Actor):
             if out.command is not None:
                 sources = (out.winner,) if out.winner else tuple(
                     e.source for e in out.entries if e.weight > 0)
-                self.ctx.bus.publish(self.key(Category.COMMAND, channel),
+                self.ctx.bus.publish(self.ctx.bus.key(Category.COMMAND, channel),
                                      ChannelCommand(channel, out.command, now, sources))
-            self.ctx.bus.publish(self.key(Category.TRACE, channel), IntegratorTrace(
+            self.ctx.bus.publish(self.ctx.bus.key(Category.TRACE, channel), IntegratorTrace(
                 channel, spec.mode, now, out.entries, out.command or {}, out.winner))
             self._forget_expired(channel, now)
 

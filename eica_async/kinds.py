@@ -14,9 +14,11 @@ from __future__ import annotations
 import math
 from typing import Any, ClassVar
 
-from .actor import Actor, Kind
+from .actor import Actor, InputPort, Kind
+from .errors import PermissionDenied
 from .messages import (
     Action,
+    ChannelCommand,
     Command,
     CreateComponent,
     DropComponent,
@@ -25,11 +27,14 @@ from .messages import (
     SetIntentionality,
     ShiftIntentionality,
 )
-from .topics import Category
+from .topics import ACTION_OF, REFLEX_OF, Category, Topic
 
 
 class Process(Actor):
     kind: ClassVar[Kind] = Kind.PROCESS
+    #: kinds this process may ``create`` at run time besides those ``will_create`` lists; the
+    #: graph check at load checks their ports too
+    creates: ClassVar[tuple[str, ...]] = ()
 
     def set_attentionality(self, target: str, value: float) -> None:
         self._control(SetAttentionality(target, float(value), self.name))
@@ -44,7 +49,13 @@ class Process(Actor):
     def create(self, kind: str, name: str, params: dict[str, Any] | None = None, *,
                attentionality: float = 1.0, intentionality: float = 0.0,
                group: str | None = None, rate_hz: float | None = None) -> None:
-        """Ask for a component of a registered ``kind``; it runs in ``group`` (default: ours)."""
+        """Ask for a component of a registered ``kind``; it runs in ``group`` (default: ours).
+        The kind must be declared (``creates``, or among what ``will_create`` lists), so the
+        graph checked at load is the one that runs."""
+        if kind not in self.creates and kind not in {c.kind for c in self.will_create(self.params)}:
+            raise PermissionDenied(
+                f"{self.name}: creates a {kind!r}, which {type(self).__name__} does not "
+                "declare (its creates or will_create)")
         msg = CreateComponent(kind, name, group or self.ctx.group, dict(params or {}),
                               float(attentionality), float(intentionality),
                               float(rate_hz or 0.0), self.name)
@@ -56,7 +67,7 @@ class Process(Actor):
     def _control(self, msg: SetAttentionality | SetIntentionality | ShiftIntentionality
                  | CreateComponent | DropComponent) -> None:
         target = msg.name if isinstance(msg, CreateComponent) else msg.target
-        self.ctx.bus.publish(self.key(Category.CONTROL, target), msg)
+        self.ctx.bus.publish(self.ctx.bus.key(Category.CONTROL, target), msg)
 
 
 class Reflex(Process):
@@ -66,10 +77,18 @@ class Reflex(Process):
     base_rate_hz: ClassVar[float] = 500.0
     default_hold_s: ClassVar[float] = 0.5
 
-    def react(self, channel: str, command: Command, hold: float | None = None) -> None:
-        msg = ReflexAction(channel, dict(command), self.name, self.now,
+    @classmethod
+    def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:
+        inputs, outputs = super().ports(params)
+        return inputs, (*outputs, REFLEX_OF)
+
+    def react(self, channel: Topic[ChannelCommand], command: Command,
+              hold: float | None = None) -> None:
+        """Override ``channel`` (one of ``output_ports``) at once, for ``hold`` seconds."""
+        _check_channel(self, channel)
+        msg = ReflexAction(channel.name, dict(command), self.name, self.now,
                            self.default_hold_s if hold is None else float(hold))
-        self.ctx.bus.publish(self.key(Category.REFLEX, self.name), msg)
+        self.ctx.bus.publish(self.key(REFLEX_OF), msg)
 
 
 class MotorPlan(Process):
@@ -86,7 +105,27 @@ class MotorPlan(Process):
             raise ValueError("intentionality is NaN")
         self.intentionality = min(1.0, max(0.0, value))
 
-    def act(self, channel: str, command: Command, ttl: float | None = None) -> None:
-        msg = Action(channel, dict(command), self.name, self.intentionality, self.now,
+    @classmethod
+    def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:
+        inputs, outputs = super().ports(params)
+        return inputs, (*outputs, ACTION_OF)
+
+    def act(self, channel: Topic[ChannelCommand], command: Command,
+            ttl: float | None = None) -> None:
+        """Bid ``command`` on ``channel`` (one of ``output_ports``), weighted by this plan's
+        intentionality, for ``ttl`` seconds."""
+        _check_channel(self, channel)
+        msg = Action(channel.name, dict(command), self.name, self.intentionality, self.now,
                      self.default_ttl_s if ttl is None else float(ttl))
-        self.ctx.bus.publish(self.key(Category.ACTION, self.name), msg)
+        self.ctx.bus.publish(self.key(ACTION_OF), msg)
+
+
+def _check_channel(actor: Actor, channel: Topic[ChannelCommand]) -> None:
+    if channel.category is not Category.COMMAND:
+        raise PermissionDenied(f"{actor.name}: {channel.path} is not a command channel")
+    if channel.name not in actor._declared:
+        if channel not in type(actor).ports(actor.params)[1]:
+            raise PermissionDenied(
+                f"{actor.name}: acts on {channel.path}, which {type(actor).__name__} does "
+                "not declare in output_ports")
+        actor._declared.add(channel.name)

@@ -44,7 +44,7 @@ from .messages import (
 from .registry import INTEGRATOR_KIND, ComponentRegistry
 from .scheduler import RealScheduler, Scheduler, VirtualScheduler
 from .supervision import Handle, Supervisor, close_inputs
-from .topics import Category
+from .topics import STATUS, Category, Topic
 from .transport import Transport
 
 log = structlog.get_logger("eica.node")
@@ -170,8 +170,10 @@ class Node:
     def _make_handle(self, spec: ActorSpec) -> Handle:
         cls, params = self._resolve(spec)
         seed = [self.config.swarm.seed, zlib.crc32(spec.name.encode())]
+        integ = self.config.integrator
         ctx = ActorContext(spec.name, self.name, spec.group, self.clock, self.bus,
-                           np.random.default_rng(seed), lambda: None)
+                           np.random.default_rng(seed), lambda: None,
+                           commander=integ.name if integ is not None else "integrator")
         actor = cls(ctx, params)
         if isinstance(actor, MotorPlan):
             actor.set_own_intentionality(spec.intentionality)
@@ -350,17 +352,22 @@ def node_status(node: Node) -> NodeStatus:
                       {k: int(v) for k, v in counters.items()}, node.clock.now())
 
 
+NODE_STATUS = Topic(Category.STATUS, "*", NodeStatus, "each node's counters (eica status)")
+
+
 class StatusReporter(Process):
     """Publishes every local actor's status on ``status/<name>`` for ``eica status``, and
     in real time the node's own counters on ``status/<node>.node`` (see ``NodeStatus``);
     sweeps the node's kept creations (``Creations.sweep``)."""
 
     base_rate_hz = 1.0
+    output_ports = (STATUS, NODE_STATUS)
 
     async def step(self) -> None:
         node: Node = self.params
         for name, h in list(node.handles.items()):
-            self.publish(Category.STATUS, name, actor_status(node, h))
+            self.publish(STATUS.named(name), actor_status(node, h))
         node.creations.sweep()
         if not node.clock.virtual:
-            self.publish(Category.STATUS, f"{node.name}{NODE_STATUS_SUFFIX}", node_status(node))
+            self.publish(NODE_STATUS.named(f"{node.name}{NODE_STATUS_SUFFIX}"),
+                         node_status(node))

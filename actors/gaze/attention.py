@@ -32,12 +32,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from eica_async import Category
+from eica_async import Topic
 
 from .errors import require
 from .gazefocus import GazeFocus, gaze_focus
 from .messages import HeadPose, Vec3
 from .perception import _NO_TARGETS, GazeMapProcess, GazeMapProcessParams
+from .topics import GAZE_MAP, HUMAN_GAZE
 
 L_INDEX, R_INDEX = 20, 21  # the index tips on the marker axis (actors/scenario/model.py order)
 Vec = tuple[float, float, float]
@@ -241,12 +242,13 @@ class AttentionMapProcess(GazeMapProcess):
     ``percept/human_gaze`` (a HeadPose at the head's position)."""
 
     Params: ClassVar[type[Any]] = AttentionMapParams
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (GAZE_MAP, HUMAN_GAZE)
 
     async def on_start(self) -> None:
         await super().on_start()
         p: AttentionMapParams = self.params
         self.inference = GazeInference(p.attention)
-        self._gaze_key = self.key(Category.PERCEPT, "human_gaze")
+        self._gaze_key = self.key(HUMAN_GAZE)
 
     async def step(self) -> None:
         human, frame = self._human.value, self._frames.value

@@ -12,9 +12,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from actors.robovie.kinematics import HeadKinematics
-from actors.robovie.messages import JointState
 from actors.robovie.model import DEFAULT_MODEL, RobovieModel
-from eica_async import ArraySample, Category, ConfigPath, Process, Sample
+from actors.robovie.topics import JOINTS
+from eica_async import ConfigPath, InputPort, Process, Sample, Topic, optional
 
 from .confirming import NodDetector, NodParams
 from .gazefocus import GazeFocusParams, gaze_focus
@@ -22,12 +22,10 @@ from .gazemap import GazeMap, GazeMapParams
 from .headpose import HeadFitParams
 from .headtracker import HeadTracker, polar_rotation
 from .messages import (
-    Annotation,
     Flag,
     GazeMapState,
     HeadPose,
     MarkerFrame,
-    SoundBlock,
     Utterance,
     Vec3,
 )
@@ -37,6 +35,20 @@ from .speaking import (
     PowerSpeechParams,
     SpectralSpeechDetector,
     SpectralSpeechParams,
+)
+from .topics import (
+    CONFIRMING,
+    CONFIRMING_NOTE,
+    GAZE_MAP,
+    HEAD_LAYOUT,
+    HUMAN_HEAD,
+    HUMAN_HEAD_NOISE,
+    MARKERS,
+    ROBOT_HEAD,
+    SOUND,
+    SPEAKING,
+    TRACKED_HEAD,
+    UTTERANCE,
 )
 
 HEAD = slice(0, 8)        # the 8 head markers lead the marker axis
@@ -110,20 +122,22 @@ class HumanHead(Process):
 
     Params: ClassVar[type[Any]] = HumanHeadParams
     base_rate_hz: ClassVar[float] = 50.0
+    input_ports: ClassVar[tuple[InputPort, ...]] = (MARKERS, HEAD_LAYOUT, optional(TRACKED_HEAD))
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HUMAN_HEAD, HUMAN_HEAD_NOISE)
 
     async def on_start(self) -> None:
         p: HumanHeadParams = self.params
-        self._frames = self.stream(Category.SENSOR, "markers", MarkerFrame, maxsize=64)
-        self._layout = self.slot(Category.SENSOR, "head_layout", ArraySample)
+        self._frames = self.stream(MARKERS, maxsize=64)
+        self._layout = self.slot(HEAD_LAYOUT)
         self._tracker: HeadTracker | None = None
         self.history = PoseHistory(p.history_s, p.history_hz)
-        self._key = self.key(Category.PERCEPT, "human_head")
+        self._key = self.key(HUMAN_HEAD)
         self._filtered: tuple[Vec3, Vec3, float] | None = None
         self._cross: np.ndarray | None = None  # the low-passed cross-covariance (smooth_cross)
         self._residual: tuple[float, float] | None = None  # (average fit residual, time)
-        self._noise_key = self.key(Category.PERCEPT, "human_head_noise")
+        self._noise_key = self.key(HUMAN_HEAD_NOISE)
         self._noise_sent = 1.0  # the last noise ratio published (1: clean, never sent)
-        self._tracked = self.stream(Category.SENSOR, "head_pose", HeadPose, maxsize=64)
+        self._tracked = self.stream(TRACKED_HEAD, maxsize=64)
         self._use_tracker = self.params.pose_source == "tracker"
         self._last: tuple[float, Vec3, Vec3] | None = None  # last fresh pose: time, pos, dir
         self.stale_published = 0
@@ -301,13 +315,15 @@ class RobotHead(Process):
 
     Params: ClassVar[type[Any]] = RobotHeadParams
     base_rate_hz: ClassVar[float] = 50.0
+    input_ports: ClassVar[tuple[InputPort, ...]] = (JOINTS,)
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (ROBOT_HEAD,)
 
     async def on_start(self) -> None:
         model = RobovieModel.load(self.params.model)
         self._kin = HeadKinematics(model)
         self._neck = [model.index(n) for n in ("neck_yaw", "neck_pitch", "neck_roll")]
-        self._joints = self.slot(Category.STATE, "joints", JointState)
-        self._key = self.key(Category.PERCEPT, "robot_head")
+        self._joints = self.slot(JOINTS)
+        self._key = self.key(ROBOT_HEAD)
 
     async def step(self) -> None:
         js = self._joints.value
@@ -340,15 +356,18 @@ class GazeMapProcess(Process):
 
     Params: ClassVar[type[Any]] = GazeMapProcessParams
     base_rate_hz: ClassVar[float] = 20.0
+    input_ports: ClassVar[tuple[InputPort, ...]] = (
+        HUMAN_HEAD, MARKERS, optional(ROBOT_HEAD), optional(HUMAN_HEAD_NOISE))
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (GAZE_MAP,)
 
     async def on_start(self) -> None:
         p: GazeMapProcessParams = self.params
         self.map = GazeMap(p.map)
-        self._human = self.slot(Category.PERCEPT, "human_head", HeadPose)
-        self._robot = self.slot(Category.PERCEPT, "robot_head", HeadPose)
-        self._frames = self.slot(Category.SENSOR, "markers", MarkerFrame)
-        self._noise = self.slot(Category.PERCEPT, "human_head_noise", Sample)
-        self._key = self.key(Category.PERCEPT, "gaze_map")
+        self._human = self.slot(HUMAN_HEAD)
+        self._robot = self.slot(ROBOT_HEAD)
+        self._frames = self.slot(MARKERS)
+        self._noise = self.slot(HUMAN_HEAD_NOISE)
+        self._key = self.key(GAZE_MAP)
         self._at_robot_steps = 0
         self._scene: list[Vec3] | None = None   # averaged part positions, 6 rows
         self._scene_t = 0.0
@@ -452,12 +471,15 @@ class Speaking(Process):
 
     Params: ClassVar[type[Any]] = SpeakingParams
     base_rate_hz: ClassVar[float] = 50.0
+    # the sound, or the speech annotation of a recording that has no sound (``source``)
+    input_ports: ClassVar[tuple[InputPort, ...]] = (optional(SOUND), optional(UTTERANCE))
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (SPEAKING,)
 
     async def on_start(self) -> None:
-        self._blocks = self.stream(Category.SENSOR, "sound", SoundBlock, maxsize=64)
-        self._notes = self.stream(Category.SENSOR, "utterance", Utterance, maxsize=64)
+        self._blocks = self.stream(SOUND, maxsize=64)
+        self._notes = self.stream(UTTERANCE, maxsize=64)
         self._detector: PowerSpeechDetector | SpectralSpeechDetector | None = None
-        self._key = self.key(Category.PERCEPT, "speaking")
+        self._key = self.key(SPEAKING)
         self._since: float | None = None  # start of the annotated utterance in progress
 
     async def step(self) -> None:
@@ -513,14 +535,23 @@ class Confirming(Process):
 
     Params: ClassVar[type[Any]] = ConfirmingParams
     base_rate_hz: ClassVar[float] = 25.0
+    input_ports: ClassVar[tuple[InputPort, ...]] = (CONFIRMING_NOTE, HUMAN_HEAD)
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (CONFIRMING,)
+
+    @classmethod
+    def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:
+        # the annotation (the oracle) or the head's pitch (nods): the other may be missing
+        nod = params is not None and params.detector == "nod"
+        return ((optional(CONFIRMING_NOTE), HUMAN_HEAD) if nod else
+                (CONFIRMING_NOTE, optional(HUMAN_HEAD))), cls.output_ports
 
     async def on_start(self) -> None:
         p: ConfirmingParams = self.params
-        self._note = self.slot(Category.SENSOR, "confirming", Annotation)
-        self._head = self.slot(Category.PERCEPT, "human_head", HeadPose)
+        self._note = self.slot(CONFIRMING_NOTE)
+        self._head = self.slot(HUMAN_HEAD)
         self._nod = NodDetector(p.nod) if p.detector == "nod" else None
         self._since: float | None = None
-        self._key = self.key(Category.PERCEPT, "confirming")
+        self._key = self.key(CONFIRMING)
 
     async def step(self) -> None:
         value = self._nodding() if self._nod is not None else self._annotated()

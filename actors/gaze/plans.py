@@ -12,9 +12,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from eica_async import Category, MotorPlan
+from actors.robovie.topics import HEAD
+from eica_async import InputPort, MotorPlan, Topic
 
-from .messages import GazeMapState, HeadPose
 from .motorplans import (
     FollowFace,
     FollowFaceParams,
@@ -26,6 +26,7 @@ from .motorplans import (
     LookAroundParams,
     PlanInputs,
 )
+from .topics import GAZE_MAP, HUMAN_HEAD
 
 Machine = LookAround | FollowFace | FollowObject | FollowGaze
 
@@ -68,11 +69,14 @@ class _GazePlan(MotorPlan):
     #: steps 25 times a second, and the map's sort and search cost more than the machines)
     needs: ClassVar[frozenset[str]] = frozenset(
         {"human_face", "gaze_focus", "strongest", "places"})
+    input_ports: ClassVar[tuple[InputPort, ...]] = (HUMAN_HEAD, GAZE_MAP)
+    #: the channel it acts on: gaze targets for the head
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD,)
 
     async def on_start(self) -> None:
         self.machine: Machine = self.machine_cls(self.params.plan)
-        self._human = self.slot(Category.PERCEPT, "human_head", HeadPose)
-        self._map = self.slot(Category.PERCEPT, "gaze_map", GazeMapState)
+        self._human = self.slot(HUMAN_HEAD)
+        self._map = self.slot(GAZE_MAP)
         self._last: float | None = None
 
     async def step(self) -> None:
@@ -84,7 +88,7 @@ class _GazePlan(MotorPlan):
         target = self.machine.step(now, self._inputs())
         if target is not None:
             x, y, z = target.tolist()
-            self.act("head", {"x": float(x), "y": float(y), "z": float(z)})
+            self.act(HEAD, {"x": float(x), "y": float(y), "z": float(z)})
 
     def _inputs(self) -> PlanInputs:
         human, gmap = self._human.value, self._map.value

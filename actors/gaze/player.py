@@ -27,9 +27,10 @@ import numpy as np
 
 from actors.scenario import Scenario, builtin_scenario, noisy_copy, read_scenario
 from actors.scenario.generator import generate_for_seed
-from eica_async import ArraySample, Category, ConfigError, FileOrName, Process
+from eica_async import ArraySample, ConfigError, FileOrName, Process, Topic
 
 from .messages import Annotation, HeadPose, MarkerFrame, SoundBlock, Utterance
+from .topics import CONFIRMING_NOTE, HEAD_LAYOUT, MARKERS, SOUND, TRACKED_HEAD, UTTERANCE
 
 DEFAULT_SOURCE = FileOrName("builtin:1")
 
@@ -64,6 +65,8 @@ class ScenarioPlayer(Process):
     Params: ClassVar[type[Any]] = PlayerParams
     base_rate_hz: ClassVar[float] = 460.0
     replay_source: ClassVar[bool] = True
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (
+        MARKERS, SOUND, CONFIRMING_NOTE, HEAD_LAYOUT, UTTERANCE, TRACKED_HEAD)
 
     @classmethod
     def check_params(cls, params: Any, registry: Any, file: str, path: str) -> None:
@@ -80,9 +83,7 @@ class ScenarioPlayer(Process):
         if p.noise_level > 0:
             s = noisy_copy(s, p.noise_level, p.noise_seed)
         self.scenario: Scenario = s
-        self._keys = {n: self.key(Category.SENSOR, n)
-                      for n in ("markers", "sound", "confirming", "head_layout", "utterance",
-                                "head_pose")}
+        self._keys = {t.name: self.key(t) for t in self.output_ports}
         self._by_annotation = s.speech_source == "annotation"
         self._track = s.head_track
         self._track_next = 0

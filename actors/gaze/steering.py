@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar
 
-from eica_async import Category, Process
+from eica_async import InputPort, Process, optional
 
 from .control import (
     BePolite,
@@ -23,7 +23,8 @@ from .control import (
     line_of_sight_angle,
     looking_at,
 )
-from .messages import Flag, GazeMapState, HeadPose
+from .messages import HeadPose
+from .topics import CONFIRMING, GAZE_MAP, HUMAN_GAZE, HUMAN_HEAD, ROBOT_HEAD, SPEAKING
 
 _GAZE_FRESH_S = 0.5  # s: an inferred gaze older than this than the head pose is not used
 
@@ -32,16 +33,18 @@ class _Steering(Process):
     """Reads the shared percepts; sends intentionality changes to the plans."""
 
     base_rate_hz: ClassVar[float] = 10.0
+    # where the human looks (HUMAN_GAZE), when Gaze-Map infers it from a head that
+    # undershoots (actors/gaze/attention.py); absent, the head's line of sight is taken for it
+    input_ports: ClassVar[tuple[InputPort, ...]] = (
+        HUMAN_HEAD, ROBOT_HEAD, GAZE_MAP, SPEAKING, CONFIRMING, optional(HUMAN_GAZE))
 
     async def on_start(self) -> None:
-        self._human = self.slot(Category.PERCEPT, "human_head", HeadPose)
-        self._robot = self.slot(Category.PERCEPT, "robot_head", HeadPose)
-        self._map = self.slot(Category.PERCEPT, "gaze_map", GazeMapState)
-        self._speaking = self.slot(Category.PERCEPT, "speaking", Flag)
-        self._confirming = self.slot(Category.PERCEPT, "confirming", Flag)
-        # where the human looks, when Gaze-Map infers it from a head that undershoots
-        # (actors/gaze/attention.py); absent, the head's line of sight is taken for it
-        self._gaze = self.slot(Category.PERCEPT, "human_gaze", HeadPose)
+        self._human = self.slot(HUMAN_HEAD)
+        self._robot = self.slot(ROBOT_HEAD)
+        self._map = self.slot(GAZE_MAP)
+        self._speaking = self.slot(SPEAKING)
+        self._confirming = self.slot(CONFIRMING)
+        self._gaze = self.slot(HUMAN_GAZE)
 
     def heads(self) -> tuple[HeadPose, HeadPose] | None:
         h, r = self._human.value, self._robot.value
@@ -152,6 +155,11 @@ class Setup(Process):
         # what Setup will create is checked when the config loads, not when it runs
         for i, c in enumerate(params.components):
             registry.params_for(c.kind, c.params, file, f"{path}.components[{i}]")
+
+    @classmethod
+    def will_create(cls, params: Any) -> tuple[ComponentSpec, ...]:
+        # the graph check at load wires these in ("" group: Setup's own)
+        return tuple(params.components)
 
     async def on_start(self) -> None:
         self.created = False

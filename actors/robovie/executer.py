@@ -24,6 +24,7 @@ from eica_async import (
     Executer,
     ReflexAction,
     SafeStop,
+    Topic,
 )
 from eica_async.messages import Command
 
@@ -33,6 +34,9 @@ from .kinematics import HeadKinematics
 from .messages import JointState
 from .model import DEFAULT_MODEL, RobovieModel
 from .safety import EstopMode, SafetyGovernor
+from .topics import JOINTS
+
+HEAD_POSE = Topic(Category.STATE, "head_pose", HeadPose, "the robot's head pose")
 
 NECK = ("neck_yaw", "neck_pitch", "neck_roll")
 
@@ -54,6 +58,7 @@ class RobovieExecuterParams:
 
 class RobovieExecuter(Executer):
     Params: ClassVar[type[Any]] = RobovieExecuterParams
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (JOINTS, HEAD_POSE)
 
     async def on_start(self) -> None:
         await super().on_start()
@@ -66,7 +71,7 @@ class RobovieExecuter(Executer):
                                        initial=self.state.positions)
         self.rejected = 0
         self._last_stamp: dict[str, float] = {}
-        self._keys = (self.key(Category.STATE, "joints"), self.key(Category.STATE, "head_pose"))
+        self._keys = (self.key(JOINTS), self.key(HEAD_POSE))
         self._neck = [self.model.index(n) for n in NECK]
         self._head = p.head_channel
 

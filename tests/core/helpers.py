@@ -17,7 +17,11 @@ from eica_async import (
 from eica_async.config import IntegratorSpec, SwarmConfig, SwarmSpec
 from eica_async.integrator import ChannelSpec
 from eica_async.runner import run
+from eica_async.topics import channel
 from transports.inproc import InProcTransport
+
+
+HEAD = channel("head")
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -48,9 +52,10 @@ class Constant(MotorPlan):
 
     Params: ClassVar[type[Any]] = ProbeParams
     base_rate_hz: ClassVar[float] = 100.0
+    output_ports = (HEAD,)
 
     async def step(self) -> None:
-        self.act("head", {"yaw": self.params.value})
+        self.act(HEAD, {"yaw": self.params.value})
 
 
 class Recorder(Executer):

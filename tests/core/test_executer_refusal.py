@@ -19,7 +19,7 @@ from eica_async import (
     config_from_mapping,
 )
 from eica_async.swarm import make_node
-from eica_async.topics import Category
+from eica_async.topics import Category, Topic, channel
 
 BAD = [{"yaw": math.nan, "pitch": 0.0}, {"yaw": 0.1, "pitch": 1e308},
        {"yaw": math.inf}, {"yaw": 2.0}]  # the last: beyond the example head's 1.5 rad
@@ -40,15 +40,17 @@ class Stranger(Process):
     """Publishes straight on the executer's keys, as a foreign zenoh client could."""
 
     base_rate_hz = 1.0
+    # declared, so the graph check at load sees a producer of the executer's commands
+    output_ports = (channel("head"), Topic(Category.REFLEX, "stranger", ReflexAction))
 
     async def step(self) -> None:
         if self.ticks:
             return
         bus = self.ctx.bus
         for i, command in enumerate([*BAD, {"yaw": 0.25, "pitch": -0.1}]):
-            bus.publish(self.key(Category.COMMAND, "head"),
+            bus.publish(bus.key(Category.COMMAND, "head"),
                         ChannelCommand("head", command, 0.01 * i, ("stranger",)))
-        bus.publish(self.key(Category.REFLEX, "stranger"),
+        bus.publish(bus.key(Category.REFLEX, "stranger"),
                     ReflexAction("head", {"yaw": math.nan}, "stranger", 0.0, 0.5))
 
 

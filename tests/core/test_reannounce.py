@@ -90,6 +90,7 @@ class Creator(Process):
 
     Params: ClassVar[type[Any]] = ProbeParams
     base_rate_hz: ClassVar[float] = 10.0
+    creates = ("t.ticker",)
 
     async def step(self) -> None:
         self.create("t.ticker", CREATED, {"value": self.params.value}, group="perception",

@@ -6,7 +6,7 @@ from typing import Any, ClassVar
 
 from eica_async import ActorSpec, Reflex
 
-from .helpers import ProbeParams, config, make, run_for
+from .helpers import HEAD, ProbeParams, config, make, run_for
 
 
 class Flinch(Reflex):
@@ -14,13 +14,14 @@ class Flinch(Reflex):
 
     Params: ClassVar[type[Any]] = ProbeParams
     base_rate_hz: ClassVar[float] = 1000.0
+    output_ports = (HEAD,)
 
     async def on_start(self) -> None:
         self.fired = False
 
     async def step(self) -> None:
         if not self.fired and self.now >= self.params.cost_s:
-            self.react("head", {"yaw": self.params.value}, hold=0.2)
+            self.react(HEAD, {"yaw": self.params.value}, hold=0.2)
             self.fired = True
 
 

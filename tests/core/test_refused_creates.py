@@ -53,14 +53,44 @@ def _eica(*argv: str) -> subprocess.CompletedProcess[str]:
                           text=True, timeout=300, check=False)
 
 
+def test_a_setup_component_named_like_an_actor_is_a_config_error_at_load(
+        tmp_path: Path) -> None:
+    # the graph check sees what Setup will create: the clash is found before anything runs
+    path = _with_setup(tmp_path, 'kind = "example.fixate"\nname = "sweep"')
+    with pytest.raises(ConfigError) as info:
+        load_config(path, ComponentRegistry.with_plugins())
+    assert (f"{path}: actors[6].params.components[0].name: expected a name used once in the "
+            "swarm, got 'sweep (also actors[0])'") in str(info.value)
+
+
+def _with_late_clash(tmp: Path) -> Path:
+    """The example swarm plus a second Steer whose run-time create ('glance', a name the
+    config cannot know at load) clashes with an actor of that name."""
+    path = tmp / "clash.toml"
+    path.write_text(EXAMPLE.read_text(encoding="utf-8") + """
+[[actors]]
+kind = "example.sweep"
+name = "glance"
+group = "plans"
+
+[[actors]]
+kind = "example.steer"
+name = "steer2"
+group = "control"
+[actors.params]
+extra_plan_at_s = 0.5
+""", encoding="utf-8")
+    return path
+
+
 @pytest.mark.timeout(300)  # a Python process starts: a minute on a loaded machine
 def test_a_run_with_a_refused_create_fails(tmp_path: Path) -> None:
-    # valid at load, refused at the create: 'sweep' already runs, as another kind
-    path = _with_setup(tmp_path, 'kind = "example.fixate"\nname = "sweep"')
+    # valid at load, refused at the create: 'glance' already runs, as another kind
+    path = _with_late_clash(tmp_path)
     out = _eica("run", str(path), "--virtual", "--duration", "2")
     assert out.returncode == 2, out.stderr
     assert out.stderr.strip().splitlines()[-1].startswith(
-        "eica: 1 create refused, so the swarm that ran is not the configured one: sweep: "
+        "eica: 1 create refused, so the swarm that ran is not the configured one: glance: "
         "name in use (running: example.sweep, asked: example.fixate)"), out.stderr
 
 
@@ -68,7 +98,7 @@ def test_a_run_with_a_refused_create_fails(tmp_path: Path) -> None:
 def test_a_recording_with_a_refused_create_is_a_failed_one(tmp_path: Path) -> None:
     from eica_async.recording import read_entries
 
-    path = _with_setup(tmp_path, 'kind = "example.fixate"\nname = "sweep"')
+    path = _with_late_clash(tmp_path)
     rec = tmp_path / "r.mcap"
     out = _eica("record", str(path), "--virtual", "--duration", "2", "--out", str(rec))
     assert out.returncode == 2, out.stderr

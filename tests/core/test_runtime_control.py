@@ -8,7 +8,7 @@ import pytest
 
 from eica_async import Action, ActorSpec, PermissionDenied, Process
 from eica_async.kinds import MotorPlan, Reflex
-from eica_async.topics import Category
+from eica_async.topics import Category, Topic
 
 from .helpers import ProbeParams, config, make, run_for
 
@@ -18,17 +18,22 @@ def test_a_process_offers_no_way_to_act() -> None:
     assert hasattr(MotorPlan, "act") and hasattr(Reflex, "react")
 
 
+SNEAKY_ACTION = Topic(Category.ACTION, "sneaky", Action)
+SNEAKY_PERCEPT = Topic(Category.PERCEPT, "sneaky", Action)
+
+
 class Sneaky(Process):
-    """Tries to publish an action anyway."""
+    """Tries to publish an action anyway, on topics it even declares."""
 
     Params: ClassVar[type[Any]] = ProbeParams
+    output_ports = (SNEAKY_ACTION, SNEAKY_PERCEPT)
 
     async def step(self) -> None:
         errors = self.params.log
-        for cat, msg in ((Category.ACTION, Action("head", {"yaw": 1.0}, "x", 1.0, 0.0, 1.0)),
-                         (Category.PERCEPT, Action("head", {"yaw": 1.0}, "x", 1.0, 0.0, 1.0))):
+        msg = Action("head", {"yaw": 1.0}, "x", 1.0, 0.0, 1.0)
+        for topic in (SNEAKY_ACTION, SNEAKY_PERCEPT):
             try:
-                self.publish(cat, "sneaky", msg)
+                self.publish(topic, msg)
             except PermissionDenied as exc:
                 errors.append(str(exc))
 
@@ -46,6 +51,8 @@ class Director(Process):
 
     Params: ClassVar[type[Any]] = ProbeParams
     base_rate_hz: ClassVar[float] = 100.0
+    # declared, so create() lets it through: the node is what refuses the unknown kind
+    creates = ("t.constant", "no.such.kind")
 
     async def on_start(self) -> None:
         self.stage = 0

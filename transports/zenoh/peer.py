@@ -41,7 +41,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, ClassVar
 
-from eica_async import Category, Message, Process, Stream, message
+from eica_async import Category, Message, Process, Stream, Topic, message
 
 RATE_HZ = 500.0
 MESSAGES = 2800
@@ -62,6 +62,9 @@ class PeerPing(Message):
     pad: bytes
 
 
+PEER_PING = Topic(Category.PERCEPT, "peer_ping", PeerPing, "the pipeline's pings")
+
+
 @dataclasses.dataclass(frozen=True, slots=True)
 class SenderParams:
     count: int = 0  # then the sender goes quiet; 0: until the run ends
@@ -74,6 +77,7 @@ class PeerSender(Process):
 
     Params: ClassVar[type[Any]] = SenderParams
     base_rate_hz: ClassVar[float] = RATE_HZ
+    output_ports = (PEER_PING,)
 
     async def on_start(self) -> None:
         self.started = time.monotonic()  # bench instrumentation only (start-up)
@@ -81,7 +85,7 @@ class PeerSender(Process):
         self.sent = 0
         self.pad = b"x" * self.params.pad
         watch = self.ctx.bus.transport.watch_presence(
-            self.key(Category.ALIVE, self.params.receiver), self._presence)
+            self.ctx.bus.key(Category.ALIVE, self.params.receiver), self._presence)
         self.closers.append(watch)
 
     def _presence(self, _name: str, alive: bool) -> None:
@@ -92,8 +96,7 @@ class PeerSender(Process):
         if not self.receiver_here or (count and self.sent >= count):
             return
         self.sent += 1
-        self.publish(Category.PERCEPT, "peer_ping",
-                     PeerPing(self.sent, self.now, self.started, self.pad))
+        self.publish(PEER_PING, PeerPing(self.sent, self.now, self.started, self.pad))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -108,11 +111,11 @@ class PeerReceiver(Process):
 
     Params: ClassVar[type[Any]] = ReceiverParams
     base_rate_hz: ClassVar[float] = 10.0
+    input_ports = (PEER_PING,)
 
     async def on_start(self) -> None:
         self.started = time.monotonic()  # bench instrumentation only (start-up)
-        self.pings: Stream[PeerPing] = self.stream(Category.PERCEPT, "peer_ping", PeerPing,
-                                                   maxsize=8192, wake=True)
+        self.pings: Stream[PeerPing] = self.stream(PEER_PING, maxsize=8192, wake=True)
         self.latencies: list[float] = []
         self.seqs: list[int] = []
         self.sender_started = float("nan")

@@ -18,9 +18,10 @@ import math
 import statistics
 from typing import Any, ClassVar
 
-from eica_async import Category, Executer, MotorPlan, Process, Reflex, Sample, Slot, Stream
+from eica_async import Executer, InputPort, MotorPlan, Process, Reflex, Sample, Slot, Stream, Topic
 
 from .messages import Reading
+from .topics import HEAD, HEAD_STATE, LEVEL
 
 
 def level_at(t: float, period_s: float, spike_every_s: float) -> float:
@@ -40,6 +41,8 @@ class Sensor(Process):
     Params: ClassVar[type[Any]] = SensorParams
     base_rate_hz: ClassVar[float] = 100.0
     replay_source: ClassVar[bool] = True  # eica replay stands in for it with the recording
+    # what it publishes: publish() refuses any other topic, eica graph draws these
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (LEVEL,)
 
     async def on_start(self) -> None:
         self.seq = 0
@@ -48,8 +51,7 @@ class Sensor(Process):
         p: SensorParams = self.params
         self.seq += 1
         now = self.now
-        self.publish(Category.SENSOR, "level", Reading(self.seq, now,
-                                                       level_at(now, p.period_s, p.spike_every_s)))
+        self.publish(LEVEL, Reading(self.seq, now, level_at(now, p.period_s, p.spike_every_s)))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -60,16 +62,19 @@ class FollowParams:
 class Follow(MotorPlan):
     Params: ClassVar[type[Any]] = FollowParams
     base_rate_hz: ClassVar[float] = 50.0
+    input_ports: ClassVar[tuple[InputPort, ...]] = (LEVEL,)
+    # a command channel among a motor plan's outputs: the channel it acts on
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD,)
 
     async def on_start(self) -> None:
         # A slot: the newest reading, read when this plan steps (50 Hz here, whatever
         # the sensor's rate): the polling the paper's attentionality sets.
-        self.reading: Slot[Reading] = self.slot(Category.SENSOR, "level", Reading)
+        self.reading: Slot[Reading] = self.slot(LEVEL)
 
     async def step(self) -> None:
         r = self.reading.value
         if r is not None:
-            self.act("head", {"yaw": self.params.gain_rad * r.level})
+            self.act(HEAD, {"yaw": self.params.gain_rad * r.level})
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -80,18 +85,19 @@ class FlinchParams:
 
 class Flinch(Reflex):
     Params: ClassVar[type[Any]] = FlinchParams
+    input_ports: ClassVar[tuple[InputPort, ...]] = (LEVEL,)
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD,)  # reacts on it
 
     async def on_start(self) -> None:
         # A stream that wakes this reflex as each reading arrives: no reading is missed
         # between ticks, and the reaction does not wait for the next one.
-        self.readings: Stream[Reading] = self.stream(Category.SENSOR, "level", Reading,
-                                                     maxsize=64, wake=True)
+        self.readings: Stream[Reading] = self.stream(LEVEL, maxsize=64, wake=True)
         self.flinches = 0
 
     async def step(self) -> None:
         if any(r.level > self.params.threshold for r in self.readings.drain()):
             self.flinches += 1
-            self.react("head", {"yaw": 0.0}, hold=self.params.hold_s)
+            self.react(HEAD, {"yaw": 0.0}, hold=self.params.hold_s)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -105,7 +111,9 @@ class Head(Executer):
 
     Params: ClassVar[type[Any]] = HeadParams
     base_rate_hz: ClassVar[float] = 100.0
-    commander: ClassVar[str] = "integrator"
+    # its inputs (commands, reflexes, e-stops) are the Executer's; the commander whose
+    # liveliness it watches is the config's [integrator]
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD_STATE,)
 
     async def on_start(self) -> None:
         await super().on_start()
@@ -128,7 +136,7 @@ class Head(Executer):
             self.yaw = target["yaw"]
             self.applied += 1
             self.reflex_steps += bool(held)
-        self.publish(Category.STATE, "head", Sample(now, {
+        self.publish(HEAD_STATE, Sample(now, {
             "yaw": self.yaw, "applied": float(self.applied),
             "reflex_steps": float(self.reflex_steps), "rejected": float(self.rejected)}))
 
@@ -143,11 +151,11 @@ class Monitor(Process):
 
     Params: ClassVar[type[Any]] = MonitorParams
     base_rate_hz: ClassVar[float] = 10.0
+    input_ports: ClassVar[tuple[InputPort, ...]] = (LEVEL, HEAD_STATE)
 
     async def on_start(self) -> None:
-        self.readings: Stream[Reading] = self.stream(Category.SENSOR, "level", Reading,
-                                                     maxsize=1024, wake=True)
-        self.head: Slot[Sample] = self.slot(Category.STATE, "head", Sample)
+        self.readings: Stream[Reading] = self.stream(LEVEL, maxsize=1024, wake=True)
+        self.head: Slot[Sample] = self.slot(HEAD_STATE)
         self.latencies: list[float] = []
 
     async def step(self) -> None:
