@@ -16,6 +16,7 @@ import sys
 import time
 from collections.abc import Sequence
 from importlib.metadata import entry_points
+from pathlib import Path
 
 import anyio
 import structlog
@@ -100,6 +101,18 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     status.add_argument("--wait", type=positive, default=2.5, help="seconds to listen")
     status.add_argument("--json", action="store_true")
     status.set_defaults(func=cmd_status)
+
+    graph = sub.add_parser(
+        "graph", help="the swarm's dataflow: actors, groups, rates, topics, the reflex path",
+        description="Prints the graph a config runs (the components a Setup creates "
+                    "included), after the same check a run makes at load.")
+    graph.add_argument("config")
+    graph.add_argument("--format", default="text",
+                       choices=("text", "dot", "mermaid", "png", "svg"),
+                       help="png and svg are drawn by Graphviz (Debian: graphviz)")
+    graph.add_argument("--out", default=None,
+                       help="write to this file (default: standard output)")
+    graph.set_defaults(func=cmd_graph)
 
     rec = sub.add_parser("record", help="run a swarm and record every bus message as MCAP")
     rec.add_argument("config")
@@ -558,6 +571,26 @@ def cmd_bench_core(args: argparse.Namespace) -> int:
 
     figures = bench_core(timer_seconds=args.seconds)
     print(json.dumps(figures, indent=None if args.json else 2))
+    return 0
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from .graph import GraphvizMissing, config_graph, render
+
+    graph = config_graph(args.config)
+    try:
+        out = render(graph, args.format)
+    except GraphvizMissing as exc:
+        print(f"eica: {exc}", file=sys.stderr)
+        return 2
+    data = out.encode() if isinstance(out, str) else out
+    if args.out is not None:
+        Path(args.out).write_bytes(data)
+    elif isinstance(out, str):
+        sys.stdout.write(out)
+    else:
+        sys.stdout.flush()
+        sys.stdout.buffer.write(data)
     return 0
 
 

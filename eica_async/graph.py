@@ -284,6 +284,9 @@ def to_text(graph: Graph) -> str:
             for ch in n.channels:
                 how = "reacts on" if n.eica_kind is Kind.REFLEX else "acts on"
                 lines.append(f"    {how} channel {ch}")
+            made_here = [m.name for m in graph.nodes if m.created_by == n.name]
+            if made_here:
+                lines.append(f"    creates {', '.join(made_here)}")
     prio = graph.priority_path()
     lines.append("")
     if prio:
@@ -304,56 +307,88 @@ _FILL = {Kind.PROCESS: "#e8f0fe", Kind.REFLEX: "#fde2e1", Kind.MOTOR_PLAN: "#e6f
          Kind.EXECUTER: "#fef7e0", Kind.INTEGRATOR: "#f3e8fd"}
 
 
+def _topic_nodes(graph: Graph) -> dict[str, tuple[Topic[Any], list[str], list[tuple[str, bool]]]]:
+    """Per produced topic (its path): the topic, its producers, its consumers (optional?)."""
+    out: dict[str, tuple[Topic[Any], list[str], list[tuple[str, bool]]]] = {}
+    for e in graph.edges:
+        _, producers, consumers = out.setdefault(e.topic.path, (e.topic, [], []))
+        if e.producer not in producers:
+            producers.append(e.producer)
+        if (e.consumer, e.optional) not in consumers:
+            consumers.append((e.consumer, e.optional))
+    return out
+
+
+def _colour(topic: Topic[Any]) -> str:
+    if topic.category in (Category.REFLEX, Category.SAFETY):
+        return "#d93025"   # the priority path
+    if topic.category in (Category.ACTION, Category.COMMAND):
+        return "#188038"   # actions and commands: the way to the robot
+    return "#444444"
+
+
 def to_dot(graph: Graph) -> str:
-    out = ["digraph eica {", '  rankdir=LR; fontname="Helvetica"; newrank=true;',
+    """Actors as boxes in one cluster per group (an OS process under ``eica launch``),
+    topics as ellipses between their producers and consumers (as ``rqt_graph`` draws
+    them), the priority (reflex) path in red, optional inputs dashed."""
+    out = ["digraph eica {", '  rankdir=LR; fontname="Helvetica"; ranksep=0.5; nodesep=0.15;',
            '  node [fontname="Helvetica", fontsize=10, style=filled];',
-           '  edge [fontname="Helvetica", fontsize=8];',
-           f'  label="{Path(graph.file).name}: the dataflow (groups are processes)"; '
-           'labelloc=t;']
+           '  edge [arrowsize=0.6];',
+           f'  label="{Path(graph.file).name}: actors (boxes) in their groups, topics '
+           '(ellipses); red: the reflex path, green: actions and commands, dashed: '
+           'optional"; labelloc=t; fontsize=12;']
     for i, (group, nodes) in enumerate(graph.groups.items()):
         out.append(f"  subgraph cluster_{i} {{")
         out.append(f'    label="group {group}"; style=rounded; color="#888888";')
         for n in nodes:
-            label = f"{n.name}\\n{n.kind}\\n{n.eica_kind.value}, {n.rate_hz:g} Hz"
+            made = f"\\n(created by {n.created_by})" if n.created_by else ""
+            label = f"{n.name}\\n{n.kind}\\n{n.eica_kind.value}, {n.rate_hz:g} Hz{made}"
             dashed = ', style="filled,dashed"' if n.dynamic else ""
             out.append(f'    {_id(n.name)} [label="{label}", shape={_SHAPES[n.eica_kind]}, '
                        f'fillcolor="{_FILL[n.eica_kind]}"{dashed}];')
         out.append("  }")
-    for p, c, topic, opt in _merged(graph):
-        attrs = [f'label="{topic.path}\\n{_types(topic)}"']
-        if topic.category in (Category.REFLEX, Category.SAFETY):
-            attrs += ['color="#d93025"', "penwidth=2", 'fontcolor="#d93025"']
-        elif topic.category in (Category.ACTION, Category.COMMAND):
-            attrs += ['color="#188038"', "penwidth=1.5"]
-        if opt:
-            attrs.append("style=dashed")
-        out.append(f"  {_id(p)} -> {_id(c)} [{', '.join(attrs)}];")
-    for n in graph.nodes:
-        if n.created_by:
-            out.append(f'  {_id(n.created_by)} -> {_id(n.name)} [style=dotted, color="#999999", '
-                       'arrowhead=odot, constraint=false];')
+    for path, (topic, producers, consumers) in _topic_nodes(graph).items():
+        t = _id("t_" + path)
+        colour = _colour(topic)
+        out.append(f'  {t} [label="{path}\\n{_types(topic)}", shape=ellipse, fontsize=8, '
+                   f'fillcolor="white", color="{colour}", fontcolor="{colour}"];')
+        width = 2 if colour != "#444444" else 1
+        for p in producers:
+            out.append(f'  {_id(p)} -> {t} [color="{colour}", penwidth={width}];')
+        for c, opt in consumers:
+            style = ", style=dashed" if opt else ""
+            out.append(f'  {t} -> {_id(c)} [color="{colour}", penwidth={width}{style}];')
     out.append("}")
     return "\n".join(out) + "\n"
 
 
 def to_mermaid(graph: Graph) -> str:
+    """The same drawing as ``to_dot``, for Markdown that renders Mermaid (GitHub, GitLab)."""
     out = ["flowchart LR"]
     for group, nodes in graph.groups.items():
         out.append(f'  subgraph {_id("g_" + group)}["group {group}"]')
         for n in nodes:
             label = f"{n.name}<br/>{n.kind}<br/>{n.eica_kind.value}, {n.rate_hz:g} Hz"
-            shape = ('{{', '}}') if n.eica_kind is Kind.INTEGRATOR else ('[', ']')
+            shape = ("{{", "}}") if n.eica_kind is Kind.INTEGRATOR else ("[", "]")
             out.append(f'    {_id(n.name)}{shape[0]}"{label}"{shape[1]}')
         out.append("  end")
-    prio: list[int] = []
-    for i, (p, c, topic, opt) in enumerate(_merged(graph)):
-        arrow = "-.->" if opt else ("==>" if topic.category in (Category.REFLEX,
-                                                                Category.SAFETY) else "-->")
-        out.append(f'  {_id(p)} {arrow}|"{topic.path}"| {_id(c)}')
-        if topic.category in (Category.REFLEX, Category.SAFETY):
-            prio.append(i)
-    if prio:
-        out.append(f"  linkStyle {','.join(map(str, prio))} stroke:#d93025,stroke-width:2px")
+    links: list[str] = []
+    red: list[int] = []
+    for path, (topic, producers, consumers) in _topic_nodes(graph).items():
+        t = _id("t_" + path)
+        out.append(f'  {t}(["{path}<br/>{_types(topic)}"])')
+        priority = topic.category in (Category.REFLEX, Category.SAFETY)
+        for p in producers:
+            if priority:
+                red.append(len(links))
+            links.append(f"  {_id(p)} {'==>' if priority else '-->'} {t}")
+        for c, opt in consumers:
+            if priority:
+                red.append(len(links))
+            links.append(f"  {t} {'-.->' if opt else ('==>' if priority else '-->')} {_id(c)}")
+    out += links
+    if red:
+        out.append(f"  linkStyle {','.join(map(str, red))} stroke:#d93025,stroke-width:2px")
     return "\n".join(out) + "\n"
 
 

@@ -19,7 +19,7 @@ from typing import Any, ClassVar, Literal
 from .actor import Actor, InputPort, Kind
 from .bus import Overflow
 from .messages import Action, ChannelCommand, Command, IntegratorTrace, TraceEntry
-from .topics import ACTIONS, TRACES, Category, Topic
+from .topics import ACTIONS, TRACES, Category, Topic, optional
 from .topics import channel as command_channel
 
 Mode = Literal["select", "blend"]
@@ -121,7 +121,8 @@ class ActionIntegrator(Actor):
     kind: ClassVar[Kind] = Kind.INTEGRATOR
     Params: ClassVar[type[Any]] = IntegratorParams
     base_rate_hz: ClassVar[float] = 100.0
-    input_ports: ClassVar[tuple[InputPort, ...]] = (ACTIONS,)
+    # optional: a swarm may start with no plan and create them as it goes
+    input_ports: ClassVar[tuple[InputPort, ...]] = (optional(ACTIONS),)
 
     @classmethod
     def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:

@@ -20,7 +20,6 @@ from eica_async.runner import run
 from eica_async.topics import channel
 from transports.inproc import InProcTransport
 
-
 HEAD = channel("head")
 
 
