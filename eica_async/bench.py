@@ -105,9 +105,11 @@ def _config(actors: list[ActorSpec], integrator: IntegratorSpec | None = None) -
 
 
 def _node(config: SwarmConfig, clock: Clock) -> Node:
-    from transports.inproc import InProcTransport
+    # the config's (in-process) transport through its entry point: eica_async never
+    # imports transports/
+    from .swarm import make_node
 
-    return Node(config, ComponentRegistry(KINDS), InProcTransport(), clock)
+    return make_node(config, registry=ComponentRegistry(KINDS), clock=clock)
 
 
 async def _virtual_steps(seconds: float) -> dict[str, float]:

@@ -41,7 +41,7 @@ _WHERE = {
     "GazeMap": "gazemap",
     "GazeMapParams": "gazemap",
     "HeadFitParams": "headpose",
-    "HeadPose": "headpose",
+    "FittedPose": "headpose",
     "PoseFit": "headpose",
     "PoseFits": "headpose",
     "fit_pose": "headpose",
@@ -91,7 +91,7 @@ if TYPE_CHECKING:
     from .errors import GazeInputError, InvalidParameter
     from .gazefocus import GazeFocus, GazeFocusParams, gaze_focus, gaze_focus_batch
     from .gazemap import Component, GazeComponents, GazeEvent, GazeMap, GazeMapParams
-    from .headpose import HeadFitParams, HeadPose, PoseFit, PoseFits, fit_pose, fit_poses
+    from .headpose import FittedPose, HeadFitParams, PoseFit, PoseFits, fit_pose, fit_poses
     from .headtracker import HeadTracker
     from .motorplans import (
         FollowFace,
@@ -128,6 +128,7 @@ __all__ = [
     "BePoliteParams",
     "Component",
     "DurationTimer",
+    "FittedPose",
     "FollowFace",
     "FollowFaceParams",
     "FollowFaceState",
@@ -145,7 +146,6 @@ __all__ = [
     "GazeMap",
     "GazeMapParams",
     "HeadFitParams",
-    "HeadPose",
     "HeadTracker",
     "IntentionChange",
     "InvalidParameter",

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from actors.robovie.executer import RobovieExecuter
 from eica_async.config import ActorSpec
 from eica_async.schema import build
 
@@ -46,5 +45,4 @@ COMPONENTS: dict[str, Any] = {
     "gaze.follow_face": FollowFacePlan,
     "gaze.follow_object": FollowObjectPlan,
     "gaze.follow_gaze": FollowGazePlan,
-    "robovie.executer": RobovieExecuter,
 }

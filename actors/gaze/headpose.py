@@ -68,7 +68,7 @@ class HeadFitParams:
 
 
 @dataclass(frozen=True, slots=True, eq=False)
-class HeadPose:
+class FittedPose:
     """A head pose at one time: position (3,) and rotation (3, 3), columns = x fwd, y left, z up."""
 
     time: float
@@ -85,7 +85,7 @@ class HeadPose:
 class PoseFit:
     """One frame's fit: the pose (None when the frame gives none) and how good it is."""
 
-    pose: HeadPose | None
+    pose: FittedPose | None
     rms: float
     """m: RMS residual over the markers used (NaN when no pose)."""
     n_used: int
@@ -181,7 +181,7 @@ def fit_pose(
 def _row(fits: PoseFits, i: int, now: float) -> PoseFit:
     pose = None
     if fits.ok[i]:
-        pose = HeadPose(now, fits.positions[i].copy(), fits.rotations[i].copy())
+        pose = FittedPose(now, fits.positions[i].copy(), fits.rotations[i].copy())
     return PoseFit(pose, float(fits.rms[i]), int(fits.n_used[i]), int(fits.rejected[i]))
 
 

@@ -11,7 +11,7 @@ from typing import Any
 
 from actors.gaze._arrays import FloatArray, as_bool, as_float
 from actors.gaze.errors import GazeInputError, require
-from actors.gaze.headpose import HeadFitParams, HeadPose, PoseFit
+from actors.gaze.headpose import FittedPose, HeadFitParams, PoseFit
 from eica_async import _native
 
 
@@ -27,7 +27,7 @@ class HeadTracker:
         self._fitter = _native.HeadFit(
             self._layout, min_markers=p.min_markers, min_spread=p.min_spread,
             reject_outlier=p.reject_outlier, outlier_threshold=p.outlier_threshold)
-        self.pose: HeadPose | None = None
+        self.pose: FittedPose | None = None
         """The latest pose, possibly held from an earlier frame (compare its time with now)."""
         self.last_fit: PoseFit | None = None
         self.cross: FloatArray | None = None
@@ -37,7 +37,7 @@ class HeadTracker:
         nonlinearity."""
         self._counts = {"frames": 0, "fitted": 0, "no_pose": 0, "outliers": 0, "bad_input": 0}
 
-    def update(self, observed: Any, valid: Any = None, now: float = 0.0) -> HeadPose | None:
+    def update(self, observed: Any, valid: Any = None, now: float = 0.0) -> FittedPose | None:
         """Fit one frame (N, 3) at time `now`; returns the current (fresh or held) pose.
         Markers with a non-finite coordinate, or False in `valid` (N,), count as missing.
         Raises `GazeInputError` (and counts it) for a frame of the wrong shape."""
@@ -55,7 +55,7 @@ class HeadTracker:
             self._counts["no_pose"] += 1
             return self.pose
         position, rotation, cross = arrays
-        self.pose, self.cross = HeadPose(now, position, rotation), cross
+        self.pose, self.cross = FittedPose(now, position, rotation), cross
         self.last_fit = PoseFit(self.pose, rms, n_used, rejected)
         self._counts["fitted"] += 1
         self._counts["outliers"] += int(rejected >= 0)

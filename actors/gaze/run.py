@@ -17,7 +17,7 @@ class GazeRun:
     scenario: str
     noise_level: float            # 0.0 for the noise-free run, else 0.05 .. 1.00
     seed: int                     # the scenario's seed
-    #: the robot's head pose from the executer (``state/head_pose``), one row per sample
+    #: the robot's head pose from the executer's joint states (``state/joints``), one row per sample
     times: np.ndarray             # (N,) seconds
     robot_pos: np.ndarray         # (N, 3)
     robot_dir: np.ndarray         # (N, 3) unit line of sight

@@ -3,8 +3,9 @@
 The swarm is exactly the one ``configs/gaze.toml`` describes (the same actors,
 integrator, executer and servo bus as a live run); only the scenario player's
 input is swapped for the scenario given, and the run's outputs are taken from
-the bus: the robot's head pose as the executer published it, and the motor
-plans' intentionality as the integrator's traces recorded it.
+the bus: the robot's head pose from the joint states the executer published
+(the robot's kinematics, at the executer's stamps), and the motor plans'
+intentionality as the integrator's traces recorded it.
 """
 
 from __future__ import annotations
@@ -17,15 +18,25 @@ from typing import Any
 
 import numpy as np
 
+from actors.robovie.kinematics import HeadKinematics
+from actors.robovie.messages import JointState
+from actors.robovie.model import RobovieModel
+from actors.robovie.topics import JOINTS
 from actors.scenario import Scenario
-from eica_async import ActorSpec, ComponentRegistry, IntegratorTrace, Message, SwarmConfig
+from eica_async import (
+    ActorSpec,
+    ComponentRegistry,
+    ConfigError,
+    IntegratorTrace,
+    Message,
+    SwarmConfig,
+)
 from eica_async.config import load_config
 from eica_async.node import raise_if_refused
 from eica_async.runner import run
 from eica_async.swarm import make_node
 from eica_async.topics import Category
 
-from .messages import HeadPose
 from .run import GazeRun
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "gaze.toml"
@@ -89,18 +100,27 @@ def _deep_copy(d: dict[str, Any]) -> dict[str, Any]:
 class _Outputs:
     """Collects the head pose and the plans' intentionality from the bus."""
 
-    def __init__(self) -> None:
+    def __init__(self, kin: HeadKinematics) -> None:
+        self.kin = kin
+        self._neck: tuple[int, int, int] | None = None
         self.t: list[float] = []
         self.pos: list[tuple[float, float, float]] = []
         self.dir: list[tuple[float, float, float]] = []
         self.plan_t: list[float] = []
         self.intent: dict[str, list[float]] = {}
 
-    def head(self, _key: str, msg: Message) -> None:
-        if isinstance(msg, HeadPose) and msg.valid:
-            self.t.append(msg.stamp)
-            self.pos.append(msg.position)
-            self.dir.append(msg.direction)
+    def joints(self, _key: str, msg: Message) -> None:
+        if not isinstance(msg, JointState):
+            return
+        if self._neck is None:
+            iy, ip, ir = (msg.names.index(n) for n in ("neck_yaw", "neck_pitch", "neck_roll"))
+            self._neck = (iy, ip, ir)
+        iy, ip, ir = self._neck
+        q = msg.positions.tolist()
+        position, direction = self.kin.pose_of(q[iy], q[ip], q[ir])
+        self.t.append(msg.stamp)
+        self.pos.append(position)
+        self.dir.append(direction)
 
     def trace(self, _key: str, msg: Message) -> None:
         if not isinstance(msg, IntegratorTrace):
@@ -111,6 +131,15 @@ class _Outputs:
             series = self.intent.setdefault(e.source, [])
             series.extend([np.nan] * (n - 1 - len(series)))
             series.append(e.intentionality)
+
+
+def _robot_model(config: SwarmConfig, registry: ComponentRegistry) -> Any:
+    """The model file the config's executer drives (its kinematics give the head pose)."""
+    for i, spec in enumerate(config.actors):
+        if spec.kind == "robovie.executer":
+            return registry.params_for(spec.kind, spec.params, config.file,
+                                       f"actors[{i}]").model
+    raise ConfigError(config.file, "actors", "a robovie.executer (the robot to measure)", "none")
 
 
 def run_scenario(scenario: Scenario, *, config_path: str | Path = DEFAULT_CONFIG,
@@ -127,9 +156,9 @@ def run_scenario(scenario: Scenario, *, config_path: str | Path = DEFAULT_CONFIG
         config = with_overrides(config, overrides)
     duration = duration_s if duration_s is not None else len(scenario.positions) / scenario.rate_hz
     node = make_node(config, virtual=True, registry=registry)
-    out = _Outputs()
+    out = _Outputs(HeadKinematics(RobovieModel.load(_robot_model(config, registry))))
     bus = node.bus
-    bus.transport.subscribe(bus.key(Category.STATE, "head_pose"), out.head)
+    bus.transport.subscribe(bus.key(JOINTS.category, JOINTS.name), out.joints)
     bus.transport.subscribe(bus.key(Category.TRACE, "head"), out.trace)
     for keyexpr, handler in (taps or {}).items():
         bus.transport.subscribe(f"eica/{bus.robot}/{keyexpr}", handler)

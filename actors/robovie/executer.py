@@ -4,8 +4,8 @@ It takes the integrator's command per channel and the reflexes' overrides
 (priority path), turns a head gaze target into neck angles, passes everything
 through the safety governor (limits on position, velocity and acceleration,
 watchdog, latched e-stop, commander loss, faulted servos) and writes the
-result on the servo bus; every cycle it publishes the joint states and the
-head pose.
+result on the servo bus; every cycle it publishes the joint states (Robot-Head
+turns them into the head's pose: one source of it).
 """
 
 from __future__ import annotations
@@ -14,9 +14,7 @@ import dataclasses
 import math
 from typing import Any, ClassVar
 
-from actors.gaze.messages import HeadPose
 from eica_async import (
-    Category,
     ChannelCommand,
     ConfigPath,
     EStop,
@@ -28,15 +26,12 @@ from eica_async import (
 )
 from eica_async.messages import Command
 
-from .hal import ExecuterBackend, SimulatedBusBackend, StopMode
-from .hal import JointState as BusState
+from .hal import ExecuterBackend, ServoState, SimulatedBusBackend, StopMode
 from .kinematics import HeadKinematics
 from .messages import JointState
 from .model import DEFAULT_MODEL, RobovieModel
 from .safety import EstopMode, SafetyGovernor
 from .topics import JOINTS
-
-HEAD_POSE = Topic(Category.STATE, "head_pose", HeadPose, "the robot's head pose")
 
 NECK = ("neck_yaw", "neck_pitch", "neck_roll")
 
@@ -58,7 +53,7 @@ class RobovieExecuterParams:
 
 class RobovieExecuter(Executer):
     Params: ClassVar[type[Any]] = RobovieExecuterParams
-    output_ports: ClassVar[tuple[Topic[Any], ...]] = (JOINTS, HEAD_POSE)
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (JOINTS,)
 
     async def on_start(self) -> None:
         await super().on_start()
@@ -66,12 +61,12 @@ class RobovieExecuter(Executer):
         self.model = RobovieModel.load(p.model)
         self.kin = HeadKinematics(self.model)
         self.backend: ExecuterBackend = SimulatedBusBackend(self.model, seed=p.seed)
-        self.state: BusState = self.backend.connect(self.now)
+        self.state: ServoState = self.backend.connect(self.now)
         self.governor = SafetyGovernor(self.model, p.watchdog_s, EstopMode(p.estop_mode),
                                        initial=self.state.positions)
         self.rejected = 0
         self._last_stamp: dict[str, float] = {}
-        self._keys = (self.key(JOINTS), self.key(HEAD_POSE))
+        self._joints_key = self.key(JOINTS)
         self._neck = [self.model.index(n) for n in NECK]
         self._head = p.head_channel
 
@@ -144,13 +139,5 @@ class RobovieExecuter(Executer):
 
     def _publish(self, now: float, mode: str) -> None:
         s = self.state
-        bus = self.ctx.bus
-        bus.publish(self._keys[0], JointState(now, s.names, s.positions, s.velocities,
-                                              s.hardware_error, mode))
-        q = s.positions.tolist()
-        iy, ip, ir = self._neck
-        position, d = self.kin.pose_of(q[iy], q[ip], q[ir])
-        # finite: the angles come from integer encoder counts, so every cos and sin is
-        bus.publish(self._keys[1], HeadPose(now, position, d, True))
-
-
+        self.ctx.bus.publish(self._joints_key, JointState(now, s.names, s.positions,
+                                                          s.velocities, s.hardware_error, mode))

@@ -52,7 +52,7 @@ class StopMode(enum.Enum):
     TORQUE_OFF = "torque_off"
 
 
-class JointState(NamedTuple):
+class ServoState(NamedTuple):
     """One cycle's measured state (an immutable record built every cycle: a NamedTuple is
     cheaper to build than a frozen dataclass)."""
 
@@ -78,7 +78,7 @@ class ExecuterBackend(ABC):
     """What the executer actor drives; the simulated bus is one implementation."""
 
     @abstractmethod
-    def connect(self, now: float) -> JointState:
+    def connect(self, now: float) -> ServoState:
         """Find the servos, hold them where they are, torque on; the first state."""
 
     @abstractmethod
@@ -86,7 +86,7 @@ class ExecuterBackend(ABC):
         """Write the governor's goals (only where ``targets.write_mask``)."""
 
     @abstractmethod
-    def read_state(self, now: float) -> JointState:
+    def read_state(self, now: float) -> ServoState:
         """Read positions, velocities and errors; faults found are in ``events``."""
 
     @abstractmethod
@@ -132,7 +132,7 @@ class SimulatedBusBackend(ExecuterBackend):
         self._torque = False
         self._cycles = 0
         self._overruns = 0
-        self._last: JointState | None = None
+        self._last: ServoState | None = None
 
     # -- conversions ----------------------------------------------------------------------------
 
@@ -147,7 +147,7 @@ class SimulatedBusBackend(ExecuterBackend):
 
     # -- the seam ------------------------------------------------------------------------------
 
-    def connect(self, now: float) -> JointState:
+    def connect(self, now: float) -> ServoState:
         for sid, joint in zip(self.model.servo_ids, self.model.joints, strict=True):
             found = self.master.ping(sid, now)
             if found is not None and found != joint.model_number:
@@ -168,11 +168,11 @@ class SimulatedBusBackend(ExecuterBackend):
         if not self._torque:
             self._torque_all(True, self.master.t)
 
-    def read_state(self, now: float) -> JointState:
+    def read_state(self, now: float) -> ServoState:
         rep = self.master.read_state(now)
         self._cycles += 1
         self._overruns += rep.overrun
-        state = JointState(rep.t_end, self.names, self.from_raw(rep.present_raw),
+        state = ServoState(rep.t_end, self.names, self.from_raw(rep.present_raw),
                            rep.velocity_raw * self._vel_scale, rep.fresh,
                            self.master.hardware_errors(), self._torque, rep.events)
         self._last = state

@@ -79,7 +79,7 @@ class Reject(enum.Enum):
 
 
 class MeasuredState(Protocol):
-    """What the governor needs from the backend's joint state (``hal.JointState`` fits)."""
+    """What the governor needs from the backend's joint state (``hal.ServoState`` fits)."""
 
     @property
     def positions(self) -> np.ndarray: ...

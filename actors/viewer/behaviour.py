@@ -1,7 +1,7 @@
 """Behaviour figures of a recorded or replayed run: what the robot did against the human.
 
-The robot's side is its head pose as the executer published it
-(``state/head_pose``); the human's side is the scenario's truth, named by the
+The robot's side is its head pose as Robot-Head published it
+(``percept/robot_head``); the human's side is the scenario's truth, named by the
 config's scenario player, as the evaluation takes it (``actors.evaluation.truth``:
 the generator's head pose, an annotated gaze target, or the clean recording's own
 head pose; never the noisy markers, never the controller's estimate).

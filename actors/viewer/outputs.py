@@ -17,7 +17,10 @@ from eica_async.codec import Codec
 from eica_async.messages import IntegratorTrace, Message, MessageRegistry
 from eica_async.recording import Entry, decode_entries
 
-HEAD_POSE = "state/head_pose"
+#: the robot's head pose: Robot-Head's percept (its one source); recordings made before
+#: the executer stopped publishing one have it on ``state/head_pose``
+ROBOT_HEAD = "percept/robot_head"
+OLD_ROBOT_HEAD = "state/head_pose"
 HUMAN_HEAD = "percept/human_head"
 
 
@@ -68,8 +71,10 @@ class RunMessages:
     def counts(self) -> dict[str, int]:
         return {k: len(v) for k, v in sorted(self.by_topic.items())}
 
-    def head(self, topic: str = HEAD_POSE) -> HeadSeries:
+    def head(self, topic: str = ROBOT_HEAD) -> HeadSeries:
         """The valid ``HeadPose`` messages of ``topic`` (their own stamps)."""
+        if topic == ROBOT_HEAD and topic not in self.by_topic:
+            topic = OLD_ROBOT_HEAD
         rows = [m for _, m in self.by_topic.get(topic, []) if _is_valid_pose(m)]
         t = np.array([float(getattr(m, "stamp", 0.0)) for m in rows])
         pos = np.array([getattr(m, "position", ()) for m in rows], dtype=float).reshape(-1, 3)

@@ -2,7 +2,7 @@
 
 The 3-D scene (``scene/``): the motion-capture markers (decimated), the
 explainer's head and line of sight (``percept/human_head``), the robot's head
-and line of sight (``state/head_pose``), the gaze map's Gaussians as spheres of
+and line of sight (``percept/robot_head``), the gaze map's Gaussians as spheres of
 radius sigma (``percept/gaze_map``) and the human's gaze focus. The time series:
 each motor plan's intentionality and the winner as the integrator saw them
 (``trace/head``), the percepts the control processes act on (speaking,
@@ -29,7 +29,7 @@ from actors.gaze.messages import Flag, GazeMapState, MarkerFrame
 from actors.scenario import Scenario, Tolerances, behaviour_series
 from eica_async.recording import read_entries
 
-from .outputs import HUMAN_HEAD, RunMessages
+from .outputs import HUMAN_HEAD, ROBOT_HEAD, RunMessages
 
 TIMELINE = "time"
 SIGHT_M = 1.2   # length of a drawn line of sight (m): past the explainer at ~1 m
@@ -70,7 +70,7 @@ def write_rrd(recording: str | Path, out: str | Path, *, marker_hz: float = 20.0
     rec.log("", rr.TextDocument(_describe(meta)), static=True)
     markers = _log_markers(rec, run, marker_hz)
     heads = _log_head(rec, run, HUMAN_HEAD, "scene/human_head", HUMAN_RGB)
-    heads += _log_head(rec, run, "state/head_pose", "scene/robot_head", ROBOT_RGB)
+    heads += _log_head(rec, run, ROBOT_HEAD, "scene/robot_head", ROBOT_RGB)
     maps = _log_gaze_map(rec, run)
     plans = _log_plans(rec, run)
     _log_flags(rec, run)
@@ -195,9 +195,9 @@ def _log_reflexes(rec: rr.RecordingStream, run: RunMessages) -> int:
 def _log_behaviours(rec: rr.RecordingStream, run: RunMessages, scenario: Scenario,
                     tolerances: Tolerances) -> str:
     """Log the behaviour series; "" or why there are none."""
-    head = run.head("state/head_pose")
+    head = run.head(ROBOT_HEAD)
     if not len(head):
-        return "the recording has no valid robot head pose (state/head_pose)"
+        return f"the recording has no valid robot head pose ({ROBOT_HEAD})"
     truth = human_truth_at(scenario, head.t, head.position)
     if not np.isfinite(truth.direction).any():
         return (f"scenario {scenario.name!r} gives no human head pose and no annotated gaze "

@@ -47,7 +47,9 @@ def test_replay_is_identical_twice_in_a_row(gaze_recording: Path,
     assert first.identical and second.identical
     assert first.replayed.inputs == second.replayed.inputs > 9000  # 460 Hz markers and more
     head = first.head
-    assert len(head) == 1000  # the executer's 50 Hz over 20 s
+    # Robot-Head's 50 Hz over 20 s; Setup creates it at its first tick, so its first pose
+    # comes one tick after the executer's first joint state
+    assert len(head) == 999
     assert set(first.plans.intentionality) == {"lookAround", "followFace", "followObject",
                                                "followGaze"}
     assert first.diff()["identical"]
@@ -67,19 +69,18 @@ def test_changed_parameter_names_the_first_divergence(gaze_recording: Path,
     changed = {c["key"]: c for c in d["changed"]}
     # ... then travels: intentionality shifts -> the plan's actions -> commands -> the head.
     chain = [f"{robot}/control/followFace", f"{robot}/action/followFace",
-             f"{robot}/command/head", f"{robot}/state/head_pose"]
+             f"{robot}/command/head", f"{robot}/state/joints", f"{robot}/percept/robot_head"]
     firsts = [changed[k]["first_divergence_s"] for k in chain]
     assert firsts == sorted(firsts) and 0.0 < firsts[0] < SECONDS
     # what the robot perceives of the human alone is the same input, so the same percept
     # (the gaze map is not: the robot's own head is one of the places the human looks at)
     for same in ("percept/human_head", "percept/speaking", "percept/confirming"):
         assert f"{robot}/{same}" not in changed
-    head = changed[f"{robot}/state/head_pose"]
+    head = changed[f"{robot}/percept/robot_head"]
     assert head["max_angle_deg"] > 5.0
     before = [a for t, a in head["angle_series"] if t < head["first_divergence_s"]]
     assert before and max(before) == 0.0
-    assert d["by_category"]["state"]["topic"] in (f"{robot}/state/head_pose",
-                                                  f"{robot}/state/joints")
+    assert d["by_category"]["state"]["topic"] == f"{robot}/state/joints"
 
 
 def test_cli_replay_diff_of_a_changed_config(tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -102,7 +103,7 @@ def test_cli_replay_diff_of_a_changed_config(tmp_path: Path, capsys: pytest.Capt
     report, _ = json.JSONDecoder().raw_decode(out[out.index('{\n "identical"'):])
     assert not report["identical"]
     assert report["first_divergence_topic"] == "eica/robovie/control/look_at_human"
-    assert "eica/robovie/state/head_pose" in {c["key"] for c in report["changed"]}
+    assert "eica/robovie/percept/robot_head" in {c["key"] for c in report["changed"]}
 
 
 @pytest.mark.parametrize("damage", ["truncate", "corrupt_middle", "corrupt_end"])

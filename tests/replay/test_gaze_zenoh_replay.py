@@ -46,6 +46,6 @@ def test_gaze_replay_over_zenoh_keeps_the_behaviour(router: str, tmp_path: Path,
             p.close()
     recorded = out.behaviour(out.recorded)
     replayed = out.behaviour()
-    assert out.messages("state/head_pose"), "the executer never reported a head pose"
+    assert out.messages("percept/robot_head"), "Robot-Head never reported a head pose"
     for key in ("gaze_toward_instructor", "mutual_gaze"):
         assert abs(replayed[key] - recorded[key]) <= TOLERANCE, (key, recorded, replayed)

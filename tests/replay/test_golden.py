@@ -42,7 +42,7 @@ def test_golden_replays_identically_in_virtual_time(name: str,
 def test_gaze_golden_outputs(replay_through: ReplayThrough) -> None:
     out = replay_through("gaze-builtin1-6s.mcap")
     head = out.head
-    assert len(head) == 300  # 50 Hz for 6 s
+    assert len(head) == 299  # Robot-Head's 50 Hz for 6 s, from its first tick (Setup's)
     norms = [math.hypot(*d) for d in head.direction]
     assert min(norms) == pytest.approx(1.0, abs=1e-6) and max(norms) == pytest.approx(1.0,
                                                                                       abs=1e-6)

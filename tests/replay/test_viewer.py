@@ -45,13 +45,13 @@ def test_rerun_file_shows_scene_plans_and_behaviours(tmp_path: Path) -> None:
     assert stats.behaviours
     rows = _entities(out)
     assert rows["/scene/markers"] == 60
-    assert rows["/scene/robot_head/line_of_sight"] == 300  # the executer's 50 Hz
+    assert rows["/scene/robot_head/line_of_sight"] == 299  # Robot-Head's 50 Hz, from tick 2
     assert rows["/scene/human_head/line_of_sight"] > 200
     assert rows["/scene/gaze_map"] == stats.gaze_map_frames > 0
     for plan in stats.plans:
         assert rows[f"/plans/intentionality/{plan}"] > 0
     for b in ("gaze_toward_instructor", "mutual_gaze", "mutual_attention"):
-        assert rows[f"/behaviours/{b}"] == 300
+        assert rows[f"/behaviours/{b}"] == 299  # one per robot head pose
 
 
 def test_eica_view_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -79,7 +79,7 @@ def test_json_copies_for_foxglove(tmp_path: Path) -> None:
     codec = Codec(MessageRegistry.with_plugins())
     wanted = {e.seq: e for e in entries
               if e.key.split("/")[2] == "state" or e.key.endswith("percept/gaze_map")}
-    assert len(wanted) > 50
+    assert len(wanted) >= 50  # the joint states alone: 50 Hz
     copies = 0
     with path.open("rb") as fh:
         reader = make_reader(fh, validate_crcs=True)

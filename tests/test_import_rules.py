@@ -1,0 +1,86 @@
+"""The packages' import rules, read from the source (every import, lazy ones inside
+functions and ``TYPE_CHECKING`` blocks included), and one class per concept.
+
+- ``actors/robovie`` (the robot) never imports ``actors/gaze`` (one application on it):
+  the executer publishes joint states, Robot-Head turns them into the head's pose.
+- ``eica_async`` (the runtime) never imports ``transports`` nor ``actors``: it finds
+  both through entry points.
+- One ``HeadPose`` and one ``JointState`` class in the product code.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _sources(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+def _module_of(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _imports(path: Path) -> Iterator[tuple[int, str]]:
+    """(line, absolute module) of every import in ``path``."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
+    here = _module_of(path).split(".")
+    package = here if path.name == "__init__.py" else here[:-1]
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                yield node.lineno, alias.name
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                module = ".".join([*base, node.module] if node.module else base)
+            else:
+                module = node.module or ""
+            yield node.lineno, module
+            for alias in node.names:  # "from actors import gaze" imports actors.gaze
+                yield node.lineno, f"{module}.{alias.name}"
+
+
+def _offences(package: str, forbidden: tuple[str, ...]) -> list[str]:
+    return [f"{p.relative_to(ROOT)}:{line}: imports {module}"
+            for p in _sources(package) for line, module in _imports(p)
+            if any(module == f or module.startswith(f + ".") for f in forbidden)]
+
+
+@pytest.mark.parametrize(("package", "forbidden"), [
+    ("actors/robovie", ("actors.gaze",)),
+    ("eica_async", ("transports", "actors")),
+])
+def test_import_rules(package: str, forbidden: tuple[str, ...]) -> None:
+    assert _sources(package), package
+    assert _offences(package, forbidden) == []
+
+
+def test_the_rule_reader_sees_relative_and_lazy_imports(tmp_path: Path) -> None:
+    # the reader itself: a rule that finds nothing must be because there is nothing
+    hits = {m for _, m in _imports(ROOT / "actors" / "gaze" / "perception.py")}
+    assert "actors.robovie.topics" in hits      # absolute
+    assert "actors.gaze.topics" in hits         # relative (from .topics import ...)
+    assert "eica_async.swarm" in {m for _, m in _imports(ROOT / "eica_async" / "bench.py")}
+
+
+def _classes(name: str) -> list[str]:
+    return [f"{p.relative_to(ROOT)}:{node.lineno}"
+            for package in ("eica_async", "actors", "transports")
+            for p in _sources(package)
+            for node in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
+            if isinstance(node, ast.ClassDef) and node.name == name]
+
+
+@pytest.mark.parametrize("name", ["HeadPose", "JointState"])
+def test_one_class_per_concept(name: str) -> None:
+    assert len(_classes(name)) == 1, _classes(name)
