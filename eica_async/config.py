@@ -9,12 +9,14 @@ from __future__ import annotations
 import dataclasses
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from .errors import ConfigError, require
 from .integrator import ChannelSpec
-from .registry import ComponentRegistry
 from .schema import build
+
+if TYPE_CHECKING:  # the registry's replay kind reads configs: no import circle
+    from .registry import ComponentRegistry
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

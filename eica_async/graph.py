@@ -316,6 +316,12 @@ def _topic_nodes(graph: Graph) -> dict[str, tuple[Topic[Any], list[str], list[tu
             producers.append(e.producer)
         if (e.consumer, e.optional) not in consumers:
             consumers.append((e.consumer, e.optional))
+    # what no actor reads (traces, states for observers: recorders and eica status do)
+    for n in graph.nodes:
+        for o in n.outputs:
+            _, producers, _ = out.setdefault(o.path, (o, [], []))
+            if n.name not in producers:
+                producers.append(n.name)
     return out
 
 

@@ -84,3 +84,60 @@ def _classes(name: str) -> list[str]:
 @pytest.mark.parametrize("name", ["HeadPose", "JointState"])
 def test_one_class_per_concept(name: str) -> None:
     assert len(_classes(name)) == 1, _classes(name)
+
+
+def _import_time_imports(path: Path) -> Iterator[str]:
+    """The modules ``path`` imports when it is imported: its module-level statements, not
+    function bodies nor ``if TYPE_CHECKING:`` blocks."""
+    here = _module_of(path).split(".")
+    package = here if path.name == "__init__.py" else here[:-1]
+
+    def walk(body: list[ast.stmt]) -> Iterator[str]:
+        for node in body:
+            if isinstance(node, ast.If):
+                test = node.test
+                if isinstance(test, ast.Name) and test.id == "TYPE_CHECKING":
+                    yield from walk(node.orelse)
+                    continue
+                yield from walk(node.body)
+                yield from walk(node.orelse)
+            elif isinstance(node, ast.Try):
+                for block in (node.body, node.orelse, node.finalbody,
+                              *(h.body for h in node.handlers)):
+                    yield from walk(block)
+            elif isinstance(node, ast.Import):
+                yield from (alias.name for alias in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package[:len(package) - node.level + 1]
+                    module = ".".join([*base, node.module] if node.module else base)
+                else:
+                    module = node.module or ""
+                yield module
+                yield from (f"{module}.{alias.name}" for alias in node.names)
+
+    yield from walk(ast.parse(path.read_text(encoding="utf-8")).body)
+
+
+def test_the_runtime_has_no_import_circles() -> None:
+    modules = {_module_of(p): p for p in _sources("eica_async")}
+    deps = {m: sorted({d for d in _import_time_imports(p) if d in modules and d != m})
+            for m, p in modules.items()}
+    for m in deps:  # importing a package imports its __init__ first; that is no circle
+        deps[m] = [d for d in deps[m] if not m.startswith(d + ".")]
+    circles: list[list[str]] = []
+    state: dict[str, int] = {}
+
+    def visit(m: str, stack: list[str]) -> None:
+        state[m] = 1
+        for d in deps[m]:
+            if state.get(d) == 1:
+                circles.append([*stack[stack.index(d):], d])
+            elif d not in state:
+                visit(d, [*stack, d])
+        state[m] = 2
+
+    for m in sorted(deps):
+        if m not in state:
+            visit(m, [m])
+    assert circles == []
