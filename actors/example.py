@@ -89,6 +89,10 @@ class Steer(Process):
     #: the extra plan it creates and drops at run time
     creates: ClassVar[tuple[str, ...]] = ("example.fixate",)
 
+    @classmethod
+    def steered(cls, params: Any) -> tuple[str, ...]:
+        return tuple(params.plans)  # and the plan it creates itself
+
     async def on_start(self) -> None:
         self._extra = "idle"
 

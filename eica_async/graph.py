@@ -55,6 +55,8 @@ class ActorNode:
     created_by: str = ""
     #: created at run time under a name the config does not know (``Process.creates``)
     dynamic: bool = False
+    #: the actors it steers by name (``Process.steers``): control edges
+    steers: tuple[str, ...] = ()
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -133,6 +135,7 @@ def build_graph(cfg: SwarmConfig, registry: ComponentRegistry,
                                   kind)
             nodes.append(_dynamic(dyn, kind, group, f"{path}.kind", spec.name))
     _check_names(cfg.file, nodes)
+    _check_steered(cfg.file, nodes)
     edges, unfed = _connect(cfg.file, nodes)
     _check_channels(cfg.file, nodes)
     return Graph(cfg.file, cfg.swarm.robot, tuple(nodes), tuple(edges), tuple(unfed))
@@ -152,7 +155,17 @@ def _node(cls: type[Actor], kind: str, name: str, group: str, rate_hz: float, pa
     outs = tuple(o.for_actor(name) for o in outputs
                  if not (acting and o.category is Category.COMMAND))
     return ActorNode(name, kind, cls.kind, group, float(rate_hz), ports, outs, channels, path,
-                     creator)
+                     creator, steers=_steered(cls, params))
+
+
+def _steered(cls: type[Actor], params: Any) -> tuple[str, ...]:
+    steered = getattr(cls, "steered", None)
+    if steered is None:
+        return ()
+    try:
+        return tuple(steered(params))
+    except (AttributeError, TypeError):  # a kind created at run time: no parameters yet
+        return tuple(getattr(cls, "steers", ()))
 
 
 def _dynamic(cls: type[Actor], kind: str, group: str, path: str, creator: str) -> ActorNode:
@@ -173,6 +186,17 @@ def _check_names(file: str, nodes: list[ActorNode]) -> None:
             raise ConfigError(file, f"{n.path}.name", "a name used once in the swarm",
                               f"{n.name} (also {other.path})")
         seen[n.name] = n
+
+
+def _check_steered(file: str, nodes: list[ActorNode]) -> None:
+    # a misspelt plan name would be steered silently: control messages to nobody
+    names = {n.name for n in nodes if not n.dynamic}
+    for n in nodes:
+        for target in n.steers:
+            if target not in names:
+                raise ConfigError(file, n.path, f"an actor named {target!r} for {n.name} to "
+                                  f"steer ({n.kind} steers {', '.join(n.steers)})",
+                                  f"none (actors: {', '.join(sorted(names))})")
 
 
 def _keys(topic: Topic[Any]) -> str:
@@ -284,6 +308,8 @@ def to_text(graph: Graph) -> str:
             for ch in n.channels:
                 how = "reacts on" if n.eica_kind is Kind.REFLEX else "acts on"
                 lines.append(f"    {how} channel {ch}")
+            if n.steers:
+                lines.append(f"    steers {', '.join(n.steers)}")
             made_here = [m.name for m in graph.nodes if m.created_by == n.name]
             if made_here:
                 lines.append(f"    creates {', '.join(made_here)}")
@@ -342,7 +368,7 @@ def to_dot(graph: Graph) -> str:
            '  edge [arrowsize=0.6];',
            f'  label="{Path(graph.file).name}: actors (boxes) in their groups, topics '
            '(ellipses); red: the reflex path, green: actions and commands, dashed: '
-           'optional"; labelloc=t; fontsize=12;']
+           'optional, blue dotted: control (intentionality)"; labelloc=t; fontsize=12;']
     for i, (group, nodes) in enumerate(graph.groups.items()):
         out.append(f"  subgraph cluster_{i} {{")
         out.append(f'    label="group {group}"; style=rounded; color="#888888";')
@@ -364,6 +390,10 @@ def to_dot(graph: Graph) -> str:
         for c, opt in consumers:
             style = ", style=dashed" if opt else ""
             out.append(f'  {t} -> {_id(c)} [color="{colour}", penwidth={width}{style}];')
+    for n in graph.nodes:  # control: attentionality, intentionality, drop, by name
+        for target in n.steers:
+            out.append(f'  {_id(n.name)} -> {_id(target)} [style=dotted, color="#1a73e8", '
+                       'arrowhead=vee, constraint=false];')
     out.append("}")
     return "\n".join(out) + "\n"
 
@@ -393,6 +423,7 @@ def to_mermaid(graph: Graph) -> str:
                 red.append(len(links))
             links.append(f"  {t} {'-.->' if opt else ('==>' if priority else '-->')} {_id(c)}")
     out += links
+    out += [f"  {_id(n.name)} -. control .-> {_id(t)}" for n in graph.nodes for t in n.steers]
     if red:
         out.append(f"  linkStyle {','.join(map(str, red))} stroke:#d93025,stroke-width:2px")
     return "\n".join(out) + "\n"

@@ -35,6 +35,14 @@ class Process(Actor):
     #: kinds this process may ``create`` at run time besides those ``will_create`` lists; the
     #: graph check at load checks their ports too
     creates: ClassVar[tuple[str, ...]] = ()
+    #: the actors it steers by name (attentionality, intentionality, drop); the graph check
+    #: at load finds each one, and ``eica graph`` draws the control edges
+    steers: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def steered(cls, params: Any) -> tuple[str, ...]:
+        """The actors it steers with these parameters (default: ``steers``)."""
+        return cls.steers
 
     def set_attentionality(self, target: str, value: float) -> None:
         self._control(SetAttentionality(target, float(value), self.name))

@@ -20,6 +20,7 @@ from .control import (
     LookAtHumanParams,
     MutualAttention,
     MutualAttentionParams,
+    Plan,
     line_of_sight_angle,
     looking_at,
 )
@@ -37,6 +38,8 @@ class _Steering(Process):
     # undershoots (actors/gaze/attention.py); absent, the head's line of sight is taken for it
     input_ports: ClassVar[tuple[InputPort, ...]] = (
         HUMAN_HEAD, ROBOT_HEAD, GAZE_MAP, SPEAKING, CONFIRMING, optional(HUMAN_GAZE))
+    #: the four motor plans, by the names the paper (and IntentionChange) gives them
+    steers: ClassVar[tuple[str, ...]] = tuple(p.value for p in Plan)
 
     async def on_start(self) -> None:
         self._human = self.slot(HUMAN_HEAD)

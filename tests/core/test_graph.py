@@ -263,3 +263,28 @@ def test_the_executer_watches_the_configs_integrator_by_its_name() -> None:
     node = make(cfg, {"t.watcher": Watcher})
     run_for(node, 0.05)
     assert log == ["blender"]
+
+
+def test_a_plan_the_control_processes_steer_must_exist(tmp_path: Path) -> None:
+    # Look-At-Human & co. steer the plans by the paper's names: a plan renamed in the config
+    # would get no intentionality, silently
+    text = (ROOT / "configs" / "gaze.toml").read_text(encoding="utf-8")
+    assert text.count('name = "followFace"') == 1
+    bad = tmp_path / "gaze.toml"
+    bad.write_text(text.replace('name = "followFace"', 'name = "follow_face"'),
+                   encoding="utf-8")
+    (tmp_path / "robovie2.toml").write_text(
+        (ROOT / "configs" / "robovie2.toml").read_text(encoding="utf-8"), encoding="utf-8")
+    with pytest.raises(ConfigError) as info:
+        config_graph(bad)
+    assert str(info.value).startswith(
+        f"{bad}: actors[2].params.components[5]: expected an actor named 'followFace' for "
+        "look_at_human to steer (gaze.look_at_human steers lookAround, followFace, "
+        "followObject, followGaze), got 'none (actors: ")
+
+
+def test_the_graph_draws_the_control_edges() -> None:
+    graph = config_graph(ROOT / "configs" / "example.toml")
+    assert graph.node("steer").steers == ("sweep", "fixate")
+    assert 'n_steer -> n_sweep [style=dotted' in render(graph, "dot")
+    assert "n_steer -. control .-> n_fixate" in render(graph, "mermaid")
