@@ -36,11 +36,12 @@ class StreamStats:
 class Stream(Generic[M]):
     """A bounded queue of messages of one type; overflow is counted, never silent."""
 
-    def __init__(self, kind: type[M], maxsize: int, overflow: Overflow = Overflow.DROP_OLDEST,
+    def __init__(self, msg_type: type[M], maxsize: int,
+                 overflow: Overflow = Overflow.DROP_OLDEST,
                  on_push: Callable[[], None] | None = None) -> None:
         if maxsize < 1:
             raise ValueError("maxsize must be at least 1")
-        self.kind, self.maxsize, self.overflow = kind, maxsize, overflow
+        self.msg_type, self.maxsize, self.overflow = msg_type, maxsize, overflow
         self._queue: deque[M] = deque()
         self.stats = StreamStats()
         self.on_push = on_push
@@ -48,7 +49,7 @@ class Stream(Generic[M]):
 
     def push(self, _key: str, msg: Message) -> None:
         stats = self.stats
-        if not isinstance(msg, self.kind):
+        if not isinstance(msg, self.msg_type):
             stats.wrong_type += 1
             return
         stats.received += 1
@@ -77,10 +78,10 @@ class Stream(Generic[M]):
 class Slot(Generic[M]):
     """The latest message of one type on a key expression, and when it came."""
 
-    __slots__ = ("count", "key", "kind", "subscription", "value", "wrong_type")
+    __slots__ = ("count", "key", "msg_type", "subscription", "value", "wrong_type")
 
-    def __init__(self, kind: type[M]) -> None:
-        self.kind = kind
+    def __init__(self, msg_type: type[M]) -> None:
+        self.msg_type = msg_type
         self.value: M | None = None
         self.key = ""
         self.count = 0
@@ -88,7 +89,7 @@ class Slot(Generic[M]):
         self.subscription: Subscription | None = None
 
     def push(self, key_str: str, msg: Message) -> None:
-        if not isinstance(msg, self.kind):
+        if not isinstance(msg, self.msg_type):
             self.wrong_type += 1
             return
         self.value, self.key = msg, key_str
@@ -115,14 +116,14 @@ class Bus:
             qos = self._qos[key_str] = qos_of(key_str)
         self.transport.publish(key_str, msg, qos)
 
-    def stream(self, keyexpr: str, kind: type[M], maxsize: int = 256,
+    def stream(self, keyexpr: str, msg_type: type[M], maxsize: int = 256,
                overflow: Overflow = Overflow.DROP_OLDEST,
                on_push: Callable[[], None] | None = None) -> Stream[M]:
-        stream = Stream(kind, maxsize, overflow, on_push)
+        stream = Stream(msg_type, maxsize, overflow, on_push)
         stream.subscription = self.transport.subscribe(keyexpr, stream.push)
         return stream
 
-    def slot(self, keyexpr: str, kind: type[M]) -> Slot[M]:
-        slot = Slot(kind)
+    def slot(self, keyexpr: str, msg_type: type[M]) -> Slot[M]:
+        slot = Slot(msg_type)
         slot.subscription = self.transport.subscribe(keyexpr, slot.push)
         return slot
