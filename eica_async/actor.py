@@ -92,6 +92,8 @@ class Actor:
     #: the topics this kind publishes (``publish`` refuses any other); for a motor plan or a
     #: reflex, a ``command`` topic is a channel it acts (``act``) or reacts (``react``) on
     output_ports: ClassVar[tuple[Topic[Any], ...]] = ()
+    #: what the kind's base class publishes for it (a plan's actions, a reflex's overrides)
+    implied_outputs: ClassVar[tuple[Topic[Any], ...]] = ()
 
     def __init__(self, ctx: ActorContext, params: Any) -> None:
         self.ctx = ctx
@@ -113,7 +115,7 @@ class Actor:
         """Inputs and outputs with these parameters (default: the class's declared ports);
         a kind whose topics depend on its parameters (the integrator's channels) overrides
         it."""
-        return cls.input_ports, cls.output_ports
+        return cls.input_ports, (*cls.output_ports, *cls.implied_outputs)
 
     @classmethod
     def will_create(cls, params: Any) -> tuple[Creation, ...]:

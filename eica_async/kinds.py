@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from typing import Any, ClassVar
 
-from .actor import Actor, InputPort, Kind
+from .actor import Actor, Kind
 from .errors import PermissionDenied
 from .messages import (
     Action,
@@ -84,11 +84,7 @@ class Reflex(Process):
     kind: ClassVar[Kind] = Kind.REFLEX
     base_rate_hz: ClassVar[float] = 500.0
     default_hold_s: ClassVar[float] = 0.5
-
-    @classmethod
-    def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:
-        inputs, outputs = super().ports(params)
-        return inputs, (*outputs, REFLEX_OF)
+    implied_outputs: ClassVar[tuple[Topic[Any], ...]] = (REFLEX_OF,)
 
     def react(self, channel: Topic[ChannelCommand], command: Command,
               hold: float | None = None) -> None:
@@ -102,6 +98,7 @@ class Reflex(Process):
 class MotorPlan(Process):
     kind: ClassVar[Kind] = Kind.MOTOR_PLAN
     default_ttl_s: ClassVar[float] = 0.25
+    implied_outputs: ClassVar[tuple[Topic[Any], ...]] = (ACTION_OF,)
 
     def __init__(self, ctx: Any, params: Any) -> None:
         super().__init__(ctx, params)
@@ -112,11 +109,6 @@ class MotorPlan(Process):
         if math.isnan(value):
             raise ValueError("intentionality is NaN")
         self.intentionality = min(1.0, max(0.0, value))
-
-    @classmethod
-    def ports(cls, params: Any) -> tuple[tuple[InputPort, ...], tuple[Topic[Any], ...]]:
-        inputs, outputs = super().ports(params)
-        return inputs, (*outputs, ACTION_OF)
 
     def act(self, channel: Topic[ChannelCommand], command: Command,
             ttl: float | None = None) -> None:

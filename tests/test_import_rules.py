@@ -30,6 +30,17 @@ def _module_of(path: Path) -> str:
     return ".".join(parts)
 
 
+def _from(node: ast.ImportFrom, package: list[str]) -> list[str]:
+    """The absolute module of ``from X import a, b``, and X.a, X.b ("from actors import
+    gaze" imports actors.gaze)."""
+    if node.level:
+        base = package[:len(package) - node.level + 1]
+        module = ".".join([*base, node.module] if node.module else base)
+    else:
+        module = node.module or ""
+    return [module, *(f"{module}.{alias.name}" for alias in node.names)]
+
+
 def _imports(path: Path) -> Iterator[tuple[int, str]]:
     """(line, absolute module) of every import in ``path``."""
     tree = ast.parse(path.read_text(encoding="utf-8"), str(path))
@@ -40,14 +51,8 @@ def _imports(path: Path) -> Iterator[tuple[int, str]]:
             for alias in node.names:
                 yield node.lineno, alias.name
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package[:len(package) - node.level + 1]
-                module = ".".join([*base, node.module] if node.module else base)
-            else:
-                module = node.module or ""
-            yield node.lineno, module
-            for alias in node.names:  # "from actors import gaze" imports actors.gaze
-                yield node.lineno, f"{module}.{alias.name}"
+            for module in _from(node, package):
+                yield node.lineno, module
 
 
 def _offences(package: str, forbidden: tuple[str, ...]) -> list[str]:
@@ -108,13 +113,7 @@ def _import_time_imports(path: Path) -> Iterator[str]:
             elif isinstance(node, ast.Import):
                 yield from (alias.name for alias in node.names)
             elif isinstance(node, ast.ImportFrom):
-                if node.level:
-                    base = package[:len(package) - node.level + 1]
-                    module = ".".join([*base, node.module] if node.module else base)
-                else:
-                    module = node.module or ""
-                yield module
-                yield from (f"{module}.{alias.name}" for alias in node.names)
+                yield from _from(node, package)
 
     yield from walk(ast.parse(path.read_text(encoding="utf-8")).body)
 

@@ -288,3 +288,13 @@ def test_the_graph_draws_the_control_edges() -> None:
     assert graph.node("steer").steers == ("sweep", "fixate")
     assert 'n_steer -> n_sweep [style=dotted' in render(graph, "dot")
     assert "n_steer -. control .-> n_fixate" in render(graph, "mermaid")
+
+
+def test_without_graphviz_a_picture_is_one_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    import eica_async.graph as graph_module
+
+    monkeypatch.setattr(graph_module.shutil, "which", lambda _name: None)
+    graph = config_graph(ROOT / "configs" / "example.toml")
+    with pytest.raises(graph_module.GraphvizMissing, match="apt-get install graphviz"):
+        render(graph, "svg")
+    assert isinstance(render(graph, "dot"), str)  # the source needs no Graphviz
