@@ -46,6 +46,11 @@ keep_alive = 4
 [scheduling]
 status_period_s = 0.25
 
+[integrator]        # glance acts on the head: the graph check at load wants its integrator
+group = "control"
+[integrator.channels.head]
+mode = "select"
+
 [[actors]]
 kind = "gaze.setup"
 name = "setup"
