@@ -9,12 +9,14 @@ from __future__ import annotations
 import dataclasses
 import tomllib
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from .errors import ConfigError, require
 from .integrator import ChannelSpec
-from .registry import ComponentRegistry
 from .schema import build
+
+if TYPE_CHECKING:  # the registry's replay kind reads configs: no import circle
+    from .registry import ComponentRegistry
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -191,8 +193,13 @@ def config_from_mapping(data: dict[str, Any], file: str = "<memory>",
     cfg = dataclasses.replace(cfg, extra=extra, file=file)
     _check_names(cfg)
     if registry is not None:
-        for i, spec in enumerate(cfg.actors):
-            registry.params_for(spec.kind, spec.params, file, f"actors[{i}]")
+        from .graph import build_graph  # the graph reads the config's types
+
+        built = {f"actors[{i}]": registry.params_for(spec.kind, spec.params, file,
+                                                     f"actors[{i}]")
+                 for i, spec in enumerate(cfg.actors)}
+        # every input fed, types agreeing, one producer per command channel: before it runs
+        build_graph(cfg, registry, built)
     return cfg
 
 
