@@ -176,8 +176,8 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     return parser
 
 
-BUILTIN_COMMANDS = frozenset({"run", "node", "launch", "status", "record", "replay", "params",
-                              "bench"})
+BUILTIN_COMMANDS = frozenset({"run", "node", "launch", "status", "record", "replay", "graph",
+                              "params", "bench"})
 
 
 def _plugins_for(command: str | None) -> bool | str:
