@@ -16,13 +16,14 @@ import sys
 import time
 from collections.abc import Sequence
 from importlib.metadata import entry_points
+from pathlib import Path
 
 import anyio
 import structlog
 
 from . import runner
 from .argtypes import non_negative, positive
-from .config import SwarmConfig, load_config
+from .config import SwarmConfig, TransportSpec, load_config
 from .errors import EicaError, EscalationError
 from .logs import configure_logging
 from .node import Node, actor_status, raise_if_refused
@@ -101,6 +102,18 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     status.add_argument("--json", action="store_true")
     status.set_defaults(func=cmd_status)
 
+    graph = sub.add_parser(
+        "graph", help="the swarm's dataflow: actors, groups, rates, topics, the reflex path",
+        description="Prints the graph a config runs (the components a Setup creates "
+                    "included), after the same check a run makes at load.")
+    graph.add_argument("config")
+    graph.add_argument("--format", default="text",
+                       choices=("text", "dot", "mermaid", "png", "svg"),
+                       help="png and svg are drawn by Graphviz (Debian: graphviz)")
+    graph.add_argument("--out", default=None,
+                       help="write to this file (default: standard output)")
+    graph.set_defaults(func=cmd_graph)
+
     rec = sub.add_parser("record", help="run a swarm and record every bus message as MCAP")
     rec.add_argument("config")
     rec.add_argument("--out", required=True)
@@ -137,6 +150,14 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
                           "CPU replays within ~1e-9, not bit for bit")
     rep.set_defaults(func=cmd_replay)
 
+    params = sub.add_parser("params", help="every config key: type, default, unit, meaning",
+                            description="The parameter reference, read from the code that "
+                            "checks each key (docs/parameters.md is its output).")
+    params.add_argument("kinds", nargs="*", metavar="KIND",
+                        help="only these component kinds (default: the runtime's sections "
+                             "and every kind this project ships)")
+    params.set_defaults(func=cmd_params)
+
     bench = sub.add_parser("bench", help="benchmarks that print figures")
     bench_sub = bench.add_subparsers(dest="suite", required=True)
     core = bench_sub.add_parser("core", help="scheduler, bus, timers, reflex latency")
@@ -155,7 +176,8 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     return parser
 
 
-BUILTIN_COMMANDS = frozenset({"run", "node", "launch", "status", "record", "replay", "bench"})
+BUILTIN_COMMANDS = frozenset({"run", "node", "launch", "status", "record", "replay", "graph",
+                              "params", "bench"})
 
 
 def _plugins_for(command: str | None) -> bool | str:
@@ -186,7 +208,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     if (args.virtual or config.clock.mode == "virtual") and args.duration is None:
         # no source ends a run by itself: it would run forever at full CPU, saying nothing
         raise EicaError("a virtual-time run needs --duration (seconds of virtual time)")
+    config = in_one_process_if_virtual(config, args.virtual, args.group)
     return runner.run(_run_node, config, registry, virtual, args)
+
+
+def in_one_process_if_virtual(config: SwarmConfig, virtual_flag: bool,
+                              group: str | None) -> SwarmConfig:
+    """A virtual-time run of a config whose groups talk across processes, as one process.
+
+    Virtual time races ahead of a real network's delivery, so such a run would not be the
+    same twice: its groups run here over the in-process bus instead (encoding every message,
+    as between processes), and one line says so. One group alone cannot be run that way."""
+    if not (virtual_flag or config.clock.mode == "virtual") or config.transport.kind == "inproc":
+        return config
+    if group is not None:
+        raise EicaError(f"{config.file}: transport.kind is {config.transport.kind!r}: one group "
+                        "cannot run in virtual time (its peers would not keep to its clock); "
+                        "leave out --group to run every group in this process, or run in "
+                        "real time")
+    print(f"eica: virtual time: the groups of {config.file} ({', '.join(config.groups)}) run "
+          f"in this process over the in-process bus, not over {config.transport.kind}, so "
+          "the run is the same every time", file=sys.stderr)
+    local = TransportSpec(kind="inproc", roundtrip=True)
+    return dataclasses.replace(config, transport=local)
 
 
 async def _run_node(config: object, registry: ComponentRegistry, virtual: bool | None,
@@ -424,6 +468,17 @@ def cmd_status(args: argparse.Namespace) -> int:
 FOXGLOVE_JSON_DEFAULT = ("state", "percept", "trace", "command", "reflex")
 
 
+def cmd_params(args: argparse.Namespace) -> int:
+    from .paramref import reference
+
+    registry = ComponentRegistry.with_plugins()
+    unknown = [k for k in args.kinds if registry.get(k) is None]
+    if unknown:
+        raise EicaError(f"no component kind {unknown[0]!r}; known: {', '.join(registry.names())}")
+    sys.stdout.write(reference(registry, args.kinds or None))
+    return 0
+
+
 def cmd_record(args: argparse.Namespace) -> int:
     from .recording import end_summary
     from .sessions import record, record_remote
@@ -446,6 +501,8 @@ def cmd_record(args: argparse.Namespace) -> int:
                             "needs a transport that crosses processes ('zenoh')")
     elif (args.virtual or config.clock.mode == "virtual") and args.duration is None:
         raise EicaError("a virtual-time recording needs --duration")
+    else:
+        config = in_one_process_if_virtual(config, args.virtual, None)
 
     async def main() -> None:
         async with anyio.create_task_group() as tg:
@@ -558,6 +615,26 @@ def cmd_bench_core(args: argparse.Namespace) -> int:
 
     figures = bench_core(timer_seconds=args.seconds)
     print(json.dumps(figures, indent=None if args.json else 2))
+    return 0
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from .graph import GraphvizMissing, config_graph, render
+
+    graph = config_graph(args.config)
+    try:
+        out = render(graph, args.format)
+    except GraphvizMissing as exc:
+        print(f"eica: {exc}", file=sys.stderr)
+        return 2
+    data = out.encode() if isinstance(out, str) else out
+    if args.out is not None:
+        Path(args.out).write_bytes(data)
+    elif isinstance(out, str):
+        sys.stdout.write(out)
+    else:
+        sys.stdout.flush()
+        sys.stdout.buffer.write(data)
     return 0
 
 

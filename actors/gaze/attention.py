@@ -32,12 +32,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from eica_async import Category
+from eica_async import Topic
 
 from .errors import require
 from .gazefocus import GazeFocus, gaze_focus
 from .messages import HeadPose, MarkerFrame, Vec3
 from .perception import GazeMapProcess, GazeMapProcessParams
+from .topics import GAZE_MAP, HUMAN_GAZE, MARKERS
 
 L_INDEX, R_INDEX = 20, 21  # the index tips on the marker axis (actors/scenario/model.py order)
 Vec = tuple[float, float, float]
@@ -314,14 +315,14 @@ class AttentionMapProcess(GazeMapProcess):
     ``percept/human_gaze`` (a HeadPose at the head's position)."""
 
     Params: ClassVar[type[Any]] = AttentionMapParams
+    output_ports: ClassVar[tuple[Topic[Any], ...]] = (GAZE_MAP, HUMAN_GAZE)
 
     async def on_start(self) -> None:
         await super().on_start()
         p: AttentionMapParams = self.params
         self.inference = GazeInference(p.attention)
-        self._gaze_key = self.key(Category.PERCEPT, "human_gaze")
-        self._tips = self.stream(Category.SENSOR, "markers", MarkerFrame, maxsize=64) \
-            if p.attention.average_tips else None
+        self._gaze_key = self.key(HUMAN_GAZE)
+        self._tips = self.stream(MARKERS, maxsize=64) if p.attention.average_tips else None
 
     def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
               targets: Any) -> GazeFocus:
