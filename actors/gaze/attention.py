@@ -17,10 +17,16 @@ turned by that offset about the movement's axis; the offset holds while the head
 a part, and that part not far off the estimate, settles which part it is (gestures come
 with the gaze, before or after it).
 
-`AttentionMapProcess` is Gaze-Map (Algorithm 4) fed with that estimate instead of the
-head's line of sight; everything downstream (Mutual-Attention, followObject, followGaze)
-is unchanged. It reads the head pose, the marker frame's index tips and the part markers,
-and the robot's head: never the scenario's truth.
+When the estimate is on no scene point, the one nearest the arc from the head's line of
+sight to the estimate is taken (`arc_search`: the eyes went part of the model's way, as a
+head-pointing explainer's do); the index tips are averaged over the frames between steps
+(`average_tips`: noisy markers). The segmentation thresholds may grow with Human-Head's
+measured noise (`noise_exponent`); calibration left them fixed (docs/decisions/0111).
+
+`AttentionMapProcess` is Gaze-Map (Algorithm 4) with this estimate as its line-of-sight
+source (`GazeMapProcess.focus`); everything downstream (Mutual-Attention, followObject,
+followGaze) is unchanged. It reads the head pose, the marker frames' index tips, the part
+markers and the robot's head: never the scenario's truth.
 """
 
 from __future__ import annotations
