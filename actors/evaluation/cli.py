@@ -5,6 +5,10 @@
     eica evaluate --calibration-check --out report  # also the calibration and held-out seeds
     eica evaluate --scenarios 1 --levels 0.1 0.5 --duration 20 --out quick
     eica evaluate --recordings mine.mcap --out mine   # imported recordings (scenario files)
+    eica evaluate --out report --resume             # continue a stopped evaluation
+
+Every run is written to OUT/runs/ as it finishes; a stopped evaluation (Ctrl-C, SIGTERM)
+writes a partial report of them, marked so, and `--resume` runs only the rest.
 """
 
 from __future__ import annotations
@@ -20,9 +24,12 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from actors.evaluation.config import DEFAULT_CONFIG, EvaluationConfig, load_evaluation_config
-from actors.evaluation.evaluate import Plan, evaluate
+from actors.evaluation.errors import EvaluationError
+from actors.evaluation.evaluate import Evaluation, Plan, Stopped, evaluate
 from actors.evaluation.report import write_report
 from actors.evaluation.runs import Source
+from actors.evaluation.store import FOLDER as STORE_FOLDER
+from actors.evaluation.store import RunStore, fingerprint
 from actors.scenario import NOISE_LEVELS, load_config
 from eica_async.argtypes import non_negative, non_negative_int, positive
 from eica_async.config import load_config as load_swarm_config
@@ -61,18 +68,21 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     p.add_argument("--scenario-config", type=Path, default=None, metavar="FILE",
                    help="the generator and built-ins to use (default: the evaluation config's;"
                         " e.g. configs/scenario-realistic.toml)")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the stopped (or failed) evaluation in --out: its finished "
+                        "runs are kept, if made by the same code and configs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=handler)
 
 
 def _interrupt(signum: int, _frame: object) -> None:
-    raise KeyboardInterrupt
+    raise Stopped(signum)
 
 
 @contextlib.contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
     """SIGTERM (a job scheduler, `kill`) stops an evaluation as Ctrl-C does: queued runs
-    dropped, the workers ended, no half-written report. Only where signals can be set."""
+    dropped, the workers ended, a partial report. Only where signals can be set."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -84,6 +94,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 
 def handler(args: argparse.Namespace) -> int:
+    out: Path = args.out
     try:
         cfg = load_evaluation_config(args.config)
         if args.gaze_config is not None:
@@ -96,27 +107,64 @@ def handler(args: argparse.Namespace) -> int:
         # the swarm checked whole (Setup's components too) before any run starts
         load_swarm_config(cfg.gaze_config, ComponentRegistry.with_plugins())
         plan = make_plan(args, cfg)
+        if out.exists() and not out.is_dir():
+            raise EicaError(f"--out {out}: not a directory")
+        store = RunStore.open(out, fingerprint(cfg, plan.duration_s),
+                              resume=getattr(args, "resume", False))
         with _sigterm_as_interrupt():
-            ev = evaluate(plan, cfg, progress=not args.no_progress,
+            ev = evaluate(plan, cfg, progress=not args.no_progress, store=store,
                           log_level=_worker_log_level(getattr(args, "log_level", "warning")))
-            results = write_report(args.out, ev, cfg, _command(args))
+    except EicaError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        if isinstance(exc, EvaluationError) and (out / STORE_FOLDER).is_dir():
+            print(f"the finished runs are kept in {out / STORE_FOLDER}: fix the cause and "
+                  "rerun with --resume to run only the rest", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:  # before the pool started: nothing ran
+        print("interrupted: nothing ran, no report written", file=sys.stderr)
+        return 130
+    if ev.stopped_by is not None:
+        return _partial(args, ev, cfg)
+    try:
+        results = write_report(out, ev, cfg, _command(args))
     except EicaError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print("interrupted: no report written", file=sys.stderr)
-        return 130
     overlap = results["calibration"]["reported_overlaps_calibration"]
     if overlap:
         print(f"warning: reported seeds {overlap} are calibration seeds: these results are not "
               "an honest test of the controller", file=sys.stderr)
     t = results["table1"]
-    print(f"wrote {args.out}/report.md: {results['n_runs']} runs in {results['wall_s']:.1f} s; "
+    resumed = f" ({ev.resumed} of them from the earlier evaluation)" if ev.resumed else ""
+    print(f"wrote {out}/report.md: {results['n_runs']} runs{resumed} in "
+          f"{results['wall_s']:.1f} s; "
           f"mutual gaze {t['mutual_gaze']['mean']:.1f}% ± {t['mutual_gaze']['std']:.1f}, "
           f"gaze toward instructor {t['gaze_toward_instructor']['mean']:.1f}% ± "
           f"{t['gaze_toward_instructor']['std']:.1f}, mutual attention "
           f"{t['mutual_attention']['mean']:.1f}% ± {t['mutual_attention']['std']:.1f}")
     return 0
+
+
+def _partial(args: argparse.Namespace, ev: Evaluation, cfg: EvaluationConfig) -> int:
+    """A stopped evaluation: a partial report of the finished runs, clearly marked, and an
+    exit status that says it was stopped (128 + the signal, as a shell reports it)."""
+    sig = signal.Signals[ev.stopped_by or "SIGINT"]
+    code = 128 + int(sig)
+    done, n = len(ev.results), ev.n_planned
+    kept = f"the finished runs are kept in {args.out / STORE_FOLDER}"
+    resume = f"continue with: {_command(args, resume=True)}"
+    try:
+        write_report(args.out, ev, cfg, _command(args))
+    except EvaluationError as exc:  # e.g. no noise-free run finished yet
+        print(f"interrupted ({sig.name}): {done} of {n} runs done; no partial report "
+              f"({exc}); {kept}; {resume}", file=sys.stderr)
+        return code
+    except KeyboardInterrupt:
+        print(f"interrupted again: no partial report; {kept}; {resume}", file=sys.stderr)
+        return code
+    print(f"interrupted ({sig.name}): {done} of {n} runs done; wrote a PARTIAL report to "
+          f"{args.out}/report.md; {kept}; {resume}", file=sys.stderr)
+    return code
 
 
 #: the shortest cut ``--duration`` accepts: the plans need seconds to take the head (the
@@ -168,8 +216,9 @@ def _worker_log_level(level: str) -> str:
     return level if level.lower() in ("debug", "info") else "error"
 
 
-def _command(args: argparse.Namespace) -> str:
-    """The command line that reproduces this report (from the parsed arguments)."""
+def _command(args: argparse.Namespace, *, resume: bool = False) -> str:
+    """The command line that reproduces this report (from the parsed arguments); with
+    ``resume``, the one that continues it."""
     words = ["eica", "evaluate", "--out", str(args.out)]
     for flag, value in (("--scenarios", args.scenarios), ("--seeds", args.seeds),
                         ("--recordings", getattr(args, "recordings", None)),
@@ -186,4 +235,6 @@ def _command(args: argparse.Namespace) -> str:
         words += ["--gaze-config", str(args.gaze_config)]
     if getattr(args, "scenario_config", None) is not None:
         words += ["--scenario-config", str(args.scenario_config)]
+    if resume:
+        words.append("--resume")
     return " ".join(shlex.quote(w) for w in words)

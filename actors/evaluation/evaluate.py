@@ -9,12 +9,15 @@ generation included.
 
 from __future__ import annotations
 
+import contextlib
+import datetime
 import multiprocessing
 import os
 import resource
+import signal
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -27,14 +30,17 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
+    ProgressColumn,
+    Task,
     TextColumn,
     TimeElapsedColumn,
-    TimeRemainingColumn,
 )
+from rich.text import Text
 
 from actors.evaluation.config import EvaluationConfig
 from actors.evaluation.errors import EvaluationError
 from actors.evaluation.runs import Built, RunResult, RunSpec, Source, build, execute, init_worker
+from actors.evaluation.store import RunStore, run_key, source_key
 from actors.scenario import NOISE_LEVELS, Tolerances, load_config
 
 log = structlog.get_logger(__name__)
@@ -61,6 +67,22 @@ class Evaluation:
     jobs: int
     peak_rss_mb: float  # sampled: this process plus its workers, at the worst moment
     peak_rss_bound_mb: float  # this process's peak plus each worker's peak (an upper bound)
+    n_planned: int = 0  # the runs the plan asks for (0: as many as ran)
+    resumed: int = 0  # runs taken from the report folder, made by an earlier evaluation
+    stopped_by: str | None = None  # the signal that stopped it ("SIGTERM"): a partial one
+    missing: tuple[str, ...] = ()  # the planned runs not done
+
+    @property
+    def partial(self) -> bool:
+        return len(self.results) < self.n_planned
+
+
+class Stopped(KeyboardInterrupt):
+    """A stop signal other than SIGINT (SIGTERM), raised as Ctrl-C is, with its number."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
 
 
 def run_specs(plan: Plan, cfg: EvaluationConfig) -> list[RunSpec]:
@@ -75,59 +97,121 @@ def run_specs(plan: Plan, cfg: EvaluationConfig) -> list[RunSpec]:
     return specs
 
 
+def remaining_s(job_walls: Sequence[float], remaining: int, jobs: int,
+                window: int = 0) -> float | None:
+    """Wall seconds an evaluation still needs: the runs left at the mean wall time of the
+    last ``window`` finished runs (default four per worker, so the estimate follows a load
+    that changes instead of keeping the first runs' pace), spread over ``jobs`` workers.
+    None until a run has finished (nothing measured yet)."""
+    if remaining <= 0:
+        return 0.0
+    if not job_walls:
+        return None
+    recent = job_walls[-(window or 4 * max(jobs, 1)):]
+    return remaining * (sum(recent) / len(recent)) / max(jobs, 1)
+
+
+@dataclass(slots=True)
+class _Tally:
+    """What the pool has produced so far (kept when a signal stops the evaluation)."""
+
+    results: list[RunResult]
+    built: list[Built]
+    peak_mb: float = 0.0
+
+
 def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
-             log_level: str = "error") -> Evaluation:
-    """Build the scenarios and run every spec; raises EvaluationError if any run fails."""
+             log_level: str = "error", store: RunStore | None = None) -> Evaluation:
+    """Build the scenarios and run every spec; raises EvaluationError if any run fails.
+
+    With a ``store``, each run is written to it as it finishes and the runs already there
+    are not run again. A stop signal (Ctrl-C, SIGTERM as ``Stopped``) ends the evaluation
+    with the runs finished so far: the result is partial (``stopped_by``, ``missing``)."""
     if not plan.sources:
         raise EvaluationError("nothing to evaluate: no scenarios")
     if any(not 0.0 < lv <= 10.0 for lv in plan.levels):
         raise EvaluationError(f"noise levels must be fractions in (0, 10], got {plan.levels}")
     specs = run_specs(plan, cfg)
+    done = store.runs() if store is not None else {}
+    stored_builds = store.builds() if store is not None else {}
+    todo = [s for s in specs if run_key(s) not in done]
+    resumed = [done[run_key(s)] for s in specs if run_key(s) in done]
+    need = {s.source for s in todo}
+    tally = _Tally([], [stored_builds[source_key(src)] for src in plan.sources
+                        if src not in need and source_key(src) in stored_builds])
     jobs = plan.jobs if plan.jobs > 0 else (os.cpu_count() or 1)
-    jobs = min(jobs, len(specs))
+    jobs = max(1, min(jobs, len(todo)))
     tolerances = Tolerances.from_config(load_config(cfg.scenario_config).metrics)
     by_source: dict[Source, list[RunSpec]] = {}
-    for spec in specs:
+    for spec in todo:
         by_source.setdefault(spec.source, []).append(spec)
-    with tempfile.TemporaryDirectory(prefix="eica-evaluate-") as scratch, \
-            _progress(progress, len(plan.sources), len(specs)) as bar:
-        t0 = time.perf_counter()
-        pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("forkserver"),
-                                   initializer=init_worker, initargs=(log_level, os.getpid()))
-        try:
-            out = _drive(pool, plan, cfg, by_source, tolerances, Path(scratch), bar)
-        except BaseException:
-            # A failed run or Ctrl-C: drop the queued runs instead of waiting for them all.
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        pool.shutdown()
-        wall = time.perf_counter() - t0
-    results, built, peak = out
-    results.sort(key=lambda r: r.order)
-    bound = _self_peak_mb() + sum(max(r.peak_rss_mb for r in results if r.pid == pid)
-                                  for pid in {r.pid for r in results})
-    log.info("evaluation done", runs=len(results), wall_s=wall)
-    return Evaluation(plan, results, built, wall, jobs, peak, bound)
+    stopped: str | None = None
+    t0 = time.perf_counter()
+    if todo:
+        with tempfile.TemporaryDirectory(prefix="eica-evaluate-") as scratch, \
+                _progress(progress, len(need), len(specs), len(resumed), jobs) as bar:
+            t0 = time.perf_counter()
+            pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("forkserver"),
+                                       initializer=init_worker, initargs=(log_level, os.getpid()))
+            try:
+                _drive(pool, plan, cfg, by_source, tolerances, Path(scratch), bar, tally, store)
+            except KeyboardInterrupt as exc:
+                _stop(pool)
+                stopped = signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
+            except BaseException:
+                _stop(pool)  # a failed run: drop the queued runs instead of waiting for them
+                raise
+            else:
+                pool.shutdown()
+    wall = time.perf_counter() - t0
+    fresh = tally.results
+    if store is not None:
+        # what is kept is what is reported: a signal between a run's write and its
+        # tally must not leave a kept run out of the (partial) report
+        kept = store.runs()
+        by_key = {k: kept[k] for k in (run_key(s) for s in specs) if k in kept}
+    else:
+        by_key = {run_key(s): r for s in specs for r in fresh if _same_run(r, s)}
+    results = sorted(by_key.values(), key=lambda r: r.order)
+    bound = _self_peak_mb() + sum(max(r.peak_rss_mb for r in fresh if r.pid == pid)
+                                  for pid in {r.pid for r in fresh})
+    missing = tuple(f"{s.source.label} at noise {s.level:g}" for s in specs
+                    if run_key(s) not in by_key)
+    log.info("evaluation done", runs=len(results), wall_s=wall, stopped_by=stopped)
+    return Evaluation(plan, results, tally.built, wall, jobs, tally.peak_mb, bound,
+                      len(specs), len(resumed), stopped, missing)
+
+
+def _same_run(r: RunResult, spec: RunSpec) -> bool:
+    return r.source == spec.source and r.level == spec.level
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """End the workers now: a run under way can last minutes, and the interpreter's exit
+    would wait for it (concurrent.futures joins its pool at exit)."""
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        with contextlib.suppress(OSError, ValueError):
+            proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _drive(pool: ProcessPoolExecutor, plan: Plan, cfg: EvaluationConfig,
            by_source: dict[Source, list[RunSpec]], tolerances: Tolerances, scratch: Path,
-           bar: _Bar) -> tuple[list[RunResult], list[Built], float]:
+           bar: _Bar, tally: _Tally, store: RunStore | None) -> None:
     builds: dict[Future[Built], Source] = {
         pool.submit(build, src, plan.duration_s, cfg.scenario_config, scratch): src
-        for src in plan.sources}
+        for src in plan.sources if src in by_source}
     runs: dict[Future[RunResult], RunSpec] = {}
     pending: set[Future[Any]] = set(builds)
-    results: list[RunResult] = []
-    built: list[Built] = []
-    peak = 0.0
     while pending:
         done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
-        peak = max(peak, _tree_rss_mb())
+        tally.peak_mb = max(tally.peak_mb, _tree_rss_mb())
         for fut in done:
             if fut in builds:
                 b = _result(fut, f"building {builds[fut].label}")
-                built.append(b)
+                if store is not None:
+                    store.put_build(b)
+                tally.built.append(b)
                 bar.built()
                 for spec in by_source[b.source]:
                     f = pool.submit(execute, spec, b, tolerances, cfg.metrics_rate_hz)
@@ -135,9 +219,11 @@ def _drive(pool: ProcessPoolExecutor, plan: Plan, cfg: EvaluationConfig,
                     pending.add(f)
             else:
                 spec = runs[fut]
-                results.append(_result(fut, f"run {spec.source.label} at noise {spec.level}"))
-                bar.ran()
-    return results, built, peak
+                r = _result(fut, f"run {spec.source.label} at noise {spec.level}")
+                if store is not None:
+                    store.put_run(spec, r)  # kept the moment it is known
+                tally.results.append(r)
+                bar.ran(r)
 
 
 def _result(fut: Future[Any], what: str) -> Any:
@@ -173,27 +259,59 @@ def _self_peak_mb() -> float:
 
 
 class _Bar:
-    def __init__(self, progress: Progress | None, n_sources: int, n_runs: int) -> None:
+    def __init__(self, progress: Progress | None, n_builds: int, n_runs: int, n_done: int,
+                 jobs: int) -> None:
         self.p = progress
+        self.jobs = jobs
+        self.left = n_runs - n_done
+        self.walls: list[float] = []
         if progress is not None:
-            self.t_build = progress.add_task("building scenarios", total=n_sources)
-            self.t_runs = progress.add_task("runs (virtual time)", total=n_runs)
+            self.t_build = progress.add_task("building scenarios", total=n_builds)
+            self.t_runs = progress.add_task("runs (virtual time)", total=n_runs,
+                                            completed=n_done)
 
     def built(self) -> None:
         if self.p is not None:
             self.p.advance(self.t_build)
 
-    def ran(self) -> None:
+    def ran(self, result: RunResult) -> None:
+        self.walls.append(result.job_wall_s)
+        self.left -= 1
         if self.p is not None:
             self.p.advance(self.t_runs)
 
+    def eta(self) -> float | None:
+        return remaining_s(self.walls, self.left, self.jobs)
+
+
+class _EtaColumn(ProgressColumn):
+    """The runs' time left from the measured per-run wall times (``remaining_s``)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.bar: _Bar | None = None
+
+    def render(self, task: Task) -> Text:
+        bar = self.bar
+        if bar is None or bar.p is None or task.id != bar.t_runs:
+            return Text("")
+        left = bar.eta()
+        if left is None:
+            return Text("-:--:-- left", style="progress.remaining")
+        return Text(f"{datetime.timedelta(seconds=round(left))} left",
+                    style="progress.remaining")
+
 
 @contextmanager
-def _progress(enabled: bool, n_sources: int, n_runs: int) -> Iterator[_Bar]:
+def _progress(enabled: bool, n_builds: int, n_runs: int, n_done: int,
+              jobs: int) -> Iterator[_Bar]:
     if not enabled:
-        yield _Bar(None, n_sources, n_runs)
+        yield _Bar(None, n_builds, n_runs, n_done, jobs)
         return
+    eta = _EtaColumn()
     columns = (TextColumn("{task.description:<22}"), BarColumn(), MofNCompleteColumn(),
-               TimeElapsedColumn(), TimeRemainingColumn())
+               TimeElapsedColumn(), eta)
     with Progress(*columns) as progress:
-        yield _Bar(progress, n_sources, n_runs)
+        bar = _Bar(progress, n_builds, n_runs, n_done, jobs)
+        eta.bar = bar
+        yield bar

@@ -30,16 +30,22 @@ def write_report(out: str | Path, ev: Evaluation, cfg: EvaluationConfig,
     results["command"] = command
     fig3 = next((r for r in ev.results if r.intentionality is not None), None)
     results["figures"] = write_figures(folder, results, fig3)
-    (folder / "results.json").write_text(json.dumps(_plain(results), indent=1) + "\n",
-                                         encoding="utf-8")
-    (folder / "report.md").write_text(render(results, cfg), encoding="utf-8")
+    # report.md last: it exists only when the rest is complete (each file written whole)
+    _write(folder / "results.json", json.dumps(_plain(results), indent=1) + "\n")
+    _write(folder / "report.md", render(results, cfg))
     return results
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
 
 
 def render(r: dict[str, Any], cfg: EvaluationConfig) -> str:
     """report.md from a results dict."""
-    parts = [_head(r), _table1(r), _groups(r), _noise(r), _fits(r), _differences(r, cfg),
-             _goals(r), _calibration(r), _figures(r), _definitions(r)]
+    parts = [_partial(r), _head(r), _table1(r), _groups(r), _noise(r), _fits(r),
+             _differences(r, cfg), _goals(r), _calibration(r), _figures(r), _definitions(r)]
     return "\n".join(p for p in parts if p) + "\n"
 
 
@@ -62,6 +68,20 @@ def _head(r: dict[str, Any]) -> str:
             f"published it) against {_truth(r)}; the human-human "
             "figures are comparison values of `configs/evaluation.toml` only, never inputs "
             "of the controller.\n")
+
+
+def _partial(r: dict[str, Any]) -> str:
+    if not r.get("partial"):
+        return ""
+    missing = r["missing"]
+    shown = ", ".join(missing[:8]) + (f" and {len(missing) - 8} more" if len(missing) > 8
+                                      else "")
+    by = f", stopped by {r['stopped_by']}" if r.get("stopped_by") else ""
+    return (f"> **PARTIAL REPORT: {r['n_runs']} of {r['n_planned']} runs done{by}.** Every "
+            "figure below is from the finished runs only (a level's mean may cover fewer "
+            "scenarios than another's: `results.json` gives each level's `n`), and the goals "
+            f"are not the evaluation's. Missing: {shown}. Continue with the same command and "
+            "`--resume`.\n")
 
 
 def _truth(r: dict[str, Any]) -> str:
@@ -239,7 +259,8 @@ def _seeds(seeds: list[int]) -> str:
 def _figures(r: dict[str, Any]) -> str:
     if not r["figures"]:
         return ""
-    return "## Figures\n\n" + "\n".join(f"![{f}]({f})" for f in r["figures"]) + "\n"
+    return ("## Figures\n\nEach at 300 dpi, and as a vector PDF of the same name beside it "
+            "(for a paper).\n\n" + "\n".join(f"![{f}]({f})" for f in r["figures"]) + "\n")
 
 
 def _definitions(r: dict[str, Any]) -> str:

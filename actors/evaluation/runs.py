@@ -16,8 +16,9 @@ import functools
 import os
 import pickle
 import resource
+import signal
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,8 +33,12 @@ from actors.gaze.session import run_scenario
 from actors.scenario import Scenario, Tolerances, builtin_scenario, load_config, read_scenario
 from actors.scenario.generator import generate_for_seed
 from actors.scenario.model import intervals_array
+from eica_async.config import load_config as load_swarm_config
 from eica_async.logs import configure_logging
+from eica_async.messages import IntegratorTrace, Message
+from eica_async.registry import ComponentRegistry
 from eica_async.runner import exit_with
+from eica_async.topics import Category
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,6 +98,11 @@ class RunResult:
     plan_times: np.ndarray | None = None
     intentionality: dict[str, np.ndarray] | None = None
     truth: str = ""  # the truth the figures were measured against (HumanTruth.describe)
+    job_wall_s: float = 0.0  # wall seconds of the whole job in the worker (the ETA's input)
+    #: Fig. 3: the plan that drove the head at each integrator trace ("" for none) and the
+    #: integrator's mute threshold, both from the run itself (kept with the series only)
+    drivers: tuple[str, ...] | None = None
+    mute_threshold: float | None = None
 
     @property
     def order(self) -> tuple[str, str, int, float]:
@@ -105,6 +115,9 @@ def init_worker(log_level: str, owner: int) -> None:
     """Process-pool initializer: a worker is an entry point, so it configures logging; it
     ends with the pool's ``owner`` process, however that one ends (SIGKILL included)."""
     configure_logging(log_level)
+    # Ctrl-C reaches the whole foreground process group: the pool's owner decides what a
+    # stop means (keep the finished runs, write a partial report); a worker only ends.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     exit_with(owner)
 
 
@@ -146,10 +159,18 @@ def execute(spec: RunSpec, built: Built, tolerances: Tolerances, rate_hz: float)
 
 
 def _execute(spec: RunSpec, built: Built, tolerances: Tolerances, rate_hz: float) -> RunResult:
-    c0 = time.process_time()
+    t0, c0 = time.perf_counter(), time.process_time()
     scenario = _load(str(built.path))
+    drivers: list[str] = []
+
+    def driver(_key: str, msg: Message) -> None:  # the integrator's own account of each cycle
+        if isinstance(msg, IntegratorTrace):
+            drivers.append(msg.winner)
+
+    taps: dict[str, Callable[[str, Message], None]] | None = (
+        {f"{Category.TRACE.value}/head": driver} if spec.keep_series else None)
     run: GazeRun = run_scenario(scenario, config_path=spec.gaze_config,
-                                noise_level=spec.level, noise_seed=spec.noise_seed)
+                                noise_level=spec.level, noise_seed=spec.noise_seed, taps=taps)
     metrics, truth = run_figures(run, scenario, tolerances, rate_hz)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
     del scenario
@@ -159,7 +180,15 @@ def _execute(spec: RunSpec, built: Built, tolerances: Tolerances, rate_hz: float
         float(run.wall_s), time.process_time() - c0, len(run.times), peak, os.getpid(),
         run.plan_times if spec.keep_series else None,
         run.intentionality if spec.keep_series else None, truth.describe(),
+        time.perf_counter() - t0,
+        tuple(drivers) if spec.keep_series and len(drivers) == len(run.plan_times) else None,
+        _mute_threshold(spec.gaze_config) if spec.keep_series else None,
     )
+
+
+def _mute_threshold(gaze_config: Path) -> float | None:
+    config = load_swarm_config(gaze_config, ComponentRegistry.with_plugins())
+    return None if config.integrator is None else float(config.integrator.threshold)
 
 
 @contextmanager

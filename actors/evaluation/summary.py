@@ -57,9 +57,14 @@ def results_json(ev: Evaluation, cfg: EvaluationConfig) -> dict[str, Any]:
     out["noise_not_applied"] = sorted(b.name for b in ev.built
                                       if b.tracked_head and b.source.group == "reported")
     out["calibration"] = _calibration(ev, cfg)
+    out["resumed_runs"] = ev.resumed
     out["goals"] = _goals(out, cfg)
     out["definitions"] = DEFINITIONS
     out["runs"] = [_run_row(r) for r in ev.results]
+    out["partial"] = ev.partial
+    out["n_planned"] = ev.n_planned or len(ev.results)
+    out["missing"] = list(ev.missing)
+    out["stopped_by"] = ev.stopped_by
     return out
 
 
@@ -110,7 +115,8 @@ def _noise(runs: Sequence[RunResult], cfg: EvaluationConfig) -> dict[str, Any]:
             s = summarize([r.metrics[b] for r in runs if r.level == lv])
             means.append(s.mean)
             stds.append(s.std)
-        entry: dict[str, Any] = {"mean": means, "std": stds}
+        entry: dict[str, Any] = {"mean": means, "std": stds,
+                                 "n": [sum(r.level == lv for r in runs) for lv in levels]}
         if b in cfg.reference:
             entry["error"] = behaviour_error(means, cfg.reference[b]).tolist()
         noise[b] = entry
@@ -242,6 +248,8 @@ def _goals(out: dict[str, Any], cfg: EvaluationConfig) -> list[dict[str, Any]]:
     full = (out["n_runs"] >= FULL_RUNS and out["min_run_robot_s"] >= FULL_MIN_ROBOT_S
             and len(out["levels"]) == len(NOISE_LEVELS))
     note = "" if full else " (not the full evaluation: not comparable)"
+    if full and out["resumed_runs"]:  # its wall time covers only the runs of the last part
+        full, note = False, f" ({out['resumed_runs']} resumed: the wall time is not all of it)"
     goals.append(_goal(f"speed: {FULL_RUNS} runs of >= {FULL_MIN_ROBOT_S:g} s in <= "
                        f"{SPEED_GOAL_S:g} s wall", f"{out['n_runs']} runs in "
                        f"{out['wall_s']:.1f} s{note}", full and out["wall_s"] <= SPEED_GOAL_S))

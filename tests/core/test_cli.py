@@ -99,16 +99,26 @@ async def main():
                 await anyio.sleep(0.05)
                 print("stopped cleanly")
 
+before = signal.getsignal(signal.SIGINT)
 runner.run(main)
-print("handler restored:", signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+print("handler restored:", signal.getsignal(signal.SIGINT) is before)
 """
 
 
-def test_a_second_signal_while_stopping_does_not_break_the_clean_stop() -> None:
+@pytest.mark.parametrize("inherited", [signal.SIG_DFL, signal.SIG_IGN],
+                         ids=["sigint-default", "sigint-ignored"])
+def test_a_second_signal_while_stopping_does_not_break_the_clean_stop(
+        inherited: signal.Handlers) -> None:
     """A terminal's Ctrl-C and a supervisor's SIGTERM together, or Ctrl-C pressed twice: the
-    second, arriving while the stop is under way, must not become a KeyboardInterrupt."""
+    second, arriving while the stop is under way, must not become a KeyboardInterrupt; the
+    handlers are given back as they were. A process started in the background by a shell
+    without job control inherits SIGINT ignored (the test's old "handler restored: False"
+    when the suite ran that way): both starts are tested."""
+    def start_with() -> None:
+        signal.signal(signal.SIGINT, inherited)
+
     out = subprocess.run([sys.executable, "-c", SECOND_SIGNAL], cwd=ROOT, capture_output=True,
-                         text=True, timeout=300, check=False)
+                         text=True, timeout=300, check=False, preexec_fn=start_with)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split("\n")[:2] == ["stopped cleanly", "handler restored: True"]
 

@@ -127,23 +127,31 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def test_sigterm_stops_an_evaluation_and_its_workers(tmp_path: Path) -> None:
-    cmd = [sys.executable, "-m", "eica_async.cli", "evaluate", "--out", str(tmp_path / "r"),
-           "--scenarios", "1", "2", "3", "--levels", "--duration", "60", "--jobs", "2",
+def test_sigterm_keeps_the_finished_runs_writes_a_partial_report_and_resume_ends_it(
+        tmp_path: Path) -> None:
+    """SIGTERM once the first run is stored: exit 143, a report marked partial with the
+    count, the workers gone; ``--resume`` then runs only the missing run."""
+    out = tmp_path / "r"
+    cmd = [sys.executable, "-m", "eica_async.cli", "evaluate", "--out", str(out),
+           "--scenarios", "1", "2", "--levels", "--duration", "10", "--jobs", "1",
            "--no-progress"]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 180.0  # a loaded machine: a minute to start
-        workers: set[int] = set()
-        while len(workers) < 3 and time.monotonic() < deadline:  # fork server + 2 workers
-            workers = _descendants(proc.pid)
+        deadline = time.monotonic() + 600.0  # a loaded machine: minutes for the first run
+        while not list(out.glob("runs/run-*.json")) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.communicate()[1]
             time.sleep(0.05)
-        assert len(workers) >= 3, workers
+        # one worker: the second run cannot end in the moment the signal takes to arrive
+        workers = _descendants(proc.pid)
+        assert workers
         proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=120)
-        assert proc.returncode == 130, err
-        assert "interrupted: no report written" in err
-        assert not (tmp_path / "r" / "results.json").exists()
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 128 + signal.SIGTERM, err
+        assert "interrupted (SIGTERM): 1 of 2 runs done; wrote a PARTIAL report" in err, err
+        assert "--resume" in err.strip().splitlines()[-1]
+        assert (out / "report.md").read_text().startswith("> **PARTIAL REPORT: 1 of 2 runs")
+        r = json.loads((out / "results.json").read_text())
+        assert r["partial"] and r["n_runs"] == 1 and r["missing"] == ["builtin:2 at noise 0"]
         deadline = time.monotonic() + 60.0
         while any(_alive(p) for p in workers) and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -152,3 +160,11 @@ def test_sigterm_stops_an_evaluation_and_its_workers(tmp_path: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.communicate(timeout=60)
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
+    assert again.returncode == 1 and "add --resume to continue it" in again.stderr
+    resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=600,
+                             check=False)
+    assert resumed.returncode == 0, resumed.stderr
+    assert "2 runs (1 of them from the earlier evaluation)" in resumed.stdout
+    r = json.loads((out / "results.json").read_text())
+    assert not r["partial"] and r["resumed_runs"] == 1 and r["n_runs"] == 2

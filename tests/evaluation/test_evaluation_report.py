@@ -122,3 +122,108 @@ def test_one_noise_level_below_25_percent_gives_a_rejection_without_a_slope(
     rows = [g for g in r["goals"] if "mutual_gaze rejection" in g["goal"]]
     assert rows and rows[0]["measured"].endswith("(one level: no slope)")
     assert "(one level: no slope)" in (tmp_path / "report.md").read_text()
+
+
+def _png_dpi(path: Path) -> float:
+    data = path.read_bytes()
+    i = data.index(b"pHYs")  # pixels per unit, x and y, unit 1 = metre
+    x = int.from_bytes(data[i + 4:i + 8], "big")
+    assert data[i + 12] == 1
+    return x * 0.0254
+
+
+def test_every_figure_is_a_300_dpi_png_and_a_vector_pdf(
+        written: tuple[Path, dict[str, object]]) -> None:
+    out, results = written
+    figures = results["figures"]
+    assert isinstance(figures, list) and len(figures) == 5
+    for name in figures:
+        assert _png_dpi(out / name) == pytest.approx(300, abs=0.5)
+        pdf = (out / name).with_suffix(".pdf").read_bytes()
+        assert pdf.startswith(b"%PDF") and b"/Subtype /Image" not in pdf  # lines, no pixels
+
+
+def _drawn(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, results: dict[str, object],
+           fig3: RunResult | None) -> dict[str, object]:
+    """Every figure as drawn (the matplotlib Figure and its caption), not saved."""
+    from actors.evaluation import figures
+
+    drawn: dict[str, object] = {}
+
+    def keep(fig: object, stem: Path, caption: str, mark: str) -> str:
+        drawn[stem.name] = (fig, caption, mark)
+        return stem.name + ".png"
+
+    monkeypatch.setattr(figures, "_save", keep)
+    figures.write_figures(tmp_path, results, fig3)
+    return drawn
+
+
+def _texts(fig: object) -> list[str]:
+    out = []
+    for ax in fig.axes:  # type: ignore[attr-defined]
+        legend = ax.get_legend()
+        if legend is not None:
+            out += [t.get_text() for t in legend.get_texts()]
+        out += [ax.get_title(), ax.get_xlabel(), ax.get_ylabel()]
+    return out
+
+
+def test_the_figures_draw_their_references_error_bars_and_equations(
+        written: tuple[Path, dict[str, object]], monkeypatch: pytest.MonkeyPatch,
+        tmp_path: Path) -> None:
+    _, results = written
+    drawn = _drawn(monkeypatch, tmp_path, results, None)
+    fig5, caption5, _ = drawn["fig5_behaviour_vs_noise"]  # type: ignore[misc]
+    texts = _texts(fig5)
+    assert "mutual gaze: H-H 30%" in texts and "gaze toward instructor: H-H 75%" in texts
+    assert "mutual gaze: paper, noise-free 31.5%" in texts
+    assert any("mean |noise| as a percentage of the mean |raw marker signal|" in t
+               for t in texts)  # the error level, defined
+    assert "Mean ± s.d." in caption5
+    for stem, number in (("fig6_mutual_gaze_error", 6), ("fig7_gaze_toward_instructor_error", 7)):
+        fig, caption, _ = drawn[stem]  # type: ignore[misc]
+        ax = fig.axes[0]
+        assert ax.get_title().startswith(f"Fig. {number}: effect of the error level")
+        assert "/" not in ax.get_title() and "/ H-H" in ax.get_ylabel()  # formula in the label
+        bars = [c for c in ax.containers if c.has_yerr]
+        assert bars and "s.d." in caption
+    fig8, _, _ = drawn["fig8_mutual_gaze_fits"]  # type: ignore[misc]
+    labels = [t for t in _texts(fig8) if t.startswith(("linear", "quadratic"))]
+    assert len(labels) == 2 and all("y = " in t and "R² = " in t for t in labels), labels
+    assert "x²" in labels[1]
+
+
+def test_fig3_shows_every_plan_the_mute_threshold_and_which_plan_drove_the_head(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+        written: tuple[Path, dict[str, object]]) -> None:
+    from actors.evaluation.figures import driving_spans
+
+    t = np.arange(6, dtype=float)
+    drivers = ("lookAround", "lookAround", "followFace", "", "followGaze", "followGaze")
+    assert driving_spans(t, drivers) == [("lookAround", 0.0, 2.0), ("followFace", 2.0, 3.0),
+                                         ("", 3.0, 4.0), ("followGaze", 4.0, 6.0)]
+    zero = np.zeros(6)  # followGaze along zero: its own panel, not under the others
+    run = RunResult(Source("builtin", 1), "builtin-1", 101, 0.0, {}, 6.0, 1.0, 1.0, 6, 1.0, 1,
+                    t, {"followFace": zero + 0.5, "followGaze": zero, "lookAround": zero + 1,
+                        "followObject": zero + 0.2}, "", 1.0, drivers, 0.05)
+    _, results = written
+    fig, caption, _ = _drawn(monkeypatch, tmp_path, results, run)["fig3_intentionality"]  # type: ignore[misc]
+    panels = fig.axes
+    assert len(panels) == 5  # four plans and the strip of the plan driving the head
+    assert [ax.get_ylabel() for ax in panels[:4]] == sorted(run.intentionality or {})
+    gaze_panel = next(ax for ax in panels if ax.get_ylabel() == "followGaze")
+    thresholds = [ln for ln in gaze_panel.get_lines() if list(ln.get_ydata()) == [0.05, 0.05]]
+    assert thresholds, "the mute threshold is drawn"
+    assert len(gaze_panel.patches) == 1  # its band: the 4-6 s it drove the head
+    assert "mute threshold (0.05)" in caption and "drove the head" in caption
+
+
+def test_a_partial_report_marks_its_figures(cfg: EvaluationConfig, tmp_path: Path,
+                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    results = [_result(k, lv) for k in SCENARIOS for lv in (0.0, 0.5)]
+    ev = Evaluation(Plan(tuple(Source("builtin", k) for k in SCENARIOS), (0.5, 1.0)), results,
+                    [], 1.0, 1, 1.0, 1.0, n_planned=9, stopped_by="SIGINT",
+                    missing=("builtin:1 at noise 1",))
+    drawn = _drawn(monkeypatch, tmp_path, write_report(tmp_path, ev, cfg), None)
+    assert {mark for _, _, mark in drawn.values()} == {"PARTIAL: 6 of 9 runs"}  # type: ignore[misc]
