@@ -16,6 +16,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import ctypes
+import faulthandler
 import os
 import select
 import selectors
@@ -101,6 +102,7 @@ def run(fn: Callable[..., Awaitable[T]], *args: Any) -> T:
     try:
         anyio.run(main, backend="asyncio", backend_options={"loop_factory": precise_loop})
     finally:
+        faulthandler.cancel_dump_traceback_later()  # the stop ended: no forced exit
         for sig, handler in handlers.items():  # the ones _while_stopping replaced
             signal.signal(sig, handler)
     return out[0]
@@ -130,9 +132,18 @@ async def cancel_on_signals(scope: anyio.CancelScope,
     scope.cancel()
 
 
+#: the longest a clean stop may take before the process ends anyway, with every thread's
+#: stack on stderr (why it hung): a stop stuck in native code must not leave a process
+#: behind that only SIGKILL ends
+STOP_GRACE_S = 30.0
+
+
 def _while_stopping() -> None:
     if threading.current_thread() is not threading.main_thread():
         return
+    # faulthandler's watchdog is a C thread: it fires even if the main thread never
+    # comes back from native code (where no Python-level handler could run)
+    faulthandler.dump_traceback_later(STOP_GRACE_S, exit=True)
     seen = 0
 
     def again(signum: int, _frame: object) -> None:

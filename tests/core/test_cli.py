@@ -123,6 +123,34 @@ def test_a_second_signal_while_stopping_does_not_break_the_clean_stop(
     assert out.stdout.split("\n")[:2] == ["stopped cleanly", "handler restored: True"]
 
 
+STUCK_STOP = """
+import os, signal, time, anyio
+from eica_async import runner
+
+runner.STOP_GRACE_S = 1.0
+
+async def main():
+    async with anyio.create_task_group() as tg:
+        await tg.start(runner.cancel_on_signals, tg.cancel_scope)
+        os.kill(os.getpid(), signal.SIGTERM)
+        try:
+            await anyio.sleep_forever()
+        finally:
+            print("stopping", flush=True)
+            time.sleep(600)  # the stop stuck in a blocking call, as in native code
+
+runner.run(main)
+"""
+
+
+def test_a_stop_that_hangs_ends_the_process_with_the_stacks_that_held_it() -> None:
+    out = subprocess.run([sys.executable, "-c", STUCK_STOP], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300, check=False)
+    assert out.stdout == "stopping\n"
+    assert out.returncode == 1, out.stderr
+    assert "Timeout (0:00:01)!" in out.stderr and "in main" in out.stderr, out.stderr
+
+
 @pytest.mark.parametrize("argv", [
     ["run", "x.toml", "--duration", "-1"],
     ["run", "x.toml", "--duration", "nan"],

@@ -12,6 +12,8 @@ Zenoh callbacks run on zenoh's threads and only hand samples to the loop (see
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import functools
 import os
 import struct
 import threading
@@ -247,9 +249,13 @@ class ZenohTransport(Transport):
             return
         self._handoff.bind(asyncio.get_running_loop())
         config = self.settings.to_zenoh_config()
+        log.info("zenoh session opening", mode=self.settings.mode,
+                 connect=list(self.settings.connect))
         try:
-            # Opening may wait for a connection (client mode): keep the loop free.
-            self._session = await anyio.to_thread.run_sync(zenoh.open, config)
+            # Opening may wait for a connection (client mode; for ever with a connect
+            # timeout of -1): keep the loop free, and let a stop signal leave it waiting.
+            self._session = await in_daemon_thread(functools.partial(zenoh.open, config),
+                                                   _close_abandoned)
         except zenoh.ZError as exc:
             raise TransportError(f"cannot open zenoh session: {exc}") from exc
         _close_at_exit(weakref.ref(self))
@@ -269,9 +275,10 @@ class ZenohTransport(Transport):
         self._final = (self.counters(), self.accounting())
         if session is not None:
             # Shielded: a node shutting down on Ctrl-C is being cancelled, and a
-            # session left open can keep the process from exiting.
-            with anyio.CancelScope(shield=True):
-                await anyio.to_thread.run_sync(session.close)  # type: ignore[no-untyped-call]
+            # session left open can keep the process from exiting. Bounded: a close that
+            # hangs (a link that never answers) must not hold the stop for ever.
+            with anyio.move_on_after(CLOSE_S, shield=True):
+                await in_daemon_thread(session.close, None)
         self._handoff.unbind()
         self._publishers.clear()
         self._subs.clear()
@@ -497,6 +504,54 @@ class ZenohTransport(Transport):
                           for k, p in self._publishers.items()},
             "subscriptions": subs,
         }
+
+
+#: how long a stopping node waits for its session to close before it goes on without
+CLOSE_S = 5.0
+
+
+def _close_abandoned(session: Any) -> None:
+    with contextlib.suppress(Exception):
+        session.close()
+
+
+async def in_daemon_thread(fn: Callable[[], Any],
+                           abandoned: Callable[[Any], None] | None) -> Any:
+    """``fn()`` in a daemon thread of its own; cancelling the caller leaves it behind.
+
+    ``anyio.to_thread.run_sync`` cannot be left (its thread is not abandoned by default)
+    and its threads are joined at the interpreter's exit: a node whose ``zenoh.open``
+    waited for a router that never came could then stop neither on SIGTERM nor when its
+    parent died. A result that arrives after the caller left goes to ``abandoned``
+    (a session opened too late is closed)."""
+    loop = asyncio.get_running_loop()
+    fut: asyncio.Future[Any] = loop.create_future()
+
+    def settle(ok: bool, value: Any) -> None:  # on the loop thread
+        if fut.done():  # the caller left
+            if ok and abandoned is not None:
+                threading.Thread(target=abandoned, args=(value,), daemon=True).start()
+        elif ok:
+            fut.set_result(value)
+        else:
+            fut.set_exception(value)
+
+    def work() -> None:
+        try:
+            out = fn()
+        except Exception as exc:
+            ok, value = False, exc
+        else:
+            ok, value = True, out
+        try:
+            loop.call_soon_threadsafe(settle, ok, value)
+        except RuntimeError:  # the loop has closed: nobody will take the result
+            if ok and abandoned is not None:
+                abandoned(value)
+
+    threading.Thread(target=work, daemon=True, name=f"zenoh-{getattr(fn, '__name__', 'call')}"
+                     ).start()
+    return await fut
 
 
 def _close_at_exit(ref: weakref.ReferenceType[ZenohTransport]) -> None:
