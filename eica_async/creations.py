@@ -5,6 +5,7 @@ See ``Creations``. Also the names a node's presence goes by (its status reporter
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING
 
 import structlog
@@ -22,6 +23,12 @@ log = structlog.get_logger("eica.node")
 STATUS_SUFFIX = ".status"
 #: A node's transport counters go out on ``status/<node>.node`` (``NodeStatus``).
 NODE_STATUS_SUFFIX = ".node"
+#: a node's departures (``Departures``) go out on ``status/<node>.departed``, an executer's
+#: hold (``ExecuterHold``) on ``status/<executer>.hold``
+DEPARTED_SUFFIX = ".departed"
+HOLD_SUFFIX = ".hold"
+#: how many vanished actors a node remembers (created components come and go)
+MAX_DEPARTED = 256
 
 
 def reporter_name(node: str) -> str:
@@ -67,6 +74,8 @@ class Creations:
         self.kept: dict[str, CreateComponent] = {}
         self.alive: set[str] = set()
         self.reannounced = 0
+        #: actors seen vanishing, with the wall-clock time (for ``eica status``; bounded)
+        self.departed: dict[str, float] = {}
         self._prefix = node.bus.key(Category.ALIVE, "")
         self._missing: set[str] = set()  # kept names not alive at the last sweep
 
@@ -81,6 +90,13 @@ class Creations:
     def presence(self, key: str, alive: bool) -> None:
         name = key[len(self._prefix):] if key.startswith(self._prefix) else key
         (self.alive.add if alive else self.alive.discard)(name)
+        if alive:
+            self.departed.pop(name, None)
+        else:
+            self.departed.pop(name, None)  # re-inserted: the newest last
+            self.departed[name] = time.time()
+            while len(self.departed) > MAX_DEPARTED:  # the oldest go first
+                del self.departed[next(iter(self.departed))]
         if not self.kept:
             return
         if not alive and name in self.kept:

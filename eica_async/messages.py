@@ -232,6 +232,30 @@ class NodeStatus(Message):
     stamp: float
 
 
+@message("eica.Departures")
+class Departures(Message):
+    """The actors a node saw vanish (their liveliness went) and when, for ``eica status``:
+    a group killed outright says nothing itself, its survivors remember. Times are
+    wall-clock seconds since the epoch. Real time only, as ``NodeStatus``."""
+
+    node: str
+    gone: dict[str, float]
+    stamp: float
+
+
+@message("eica.ExecuterHold")
+class ExecuterHold(Message):
+    """Whether an executer holds the robot (follows no command) and why, for ``eica
+    status``: ``why`` is "" while it follows commands, else e.g. "hold_commander_lost",
+    "hold_watchdog", "estop_hold"; ``since`` (wall clock, epoch seconds) is when its
+    node's status reporter first saw the hold. Real time only, as ``NodeStatus``."""
+
+    name: str
+    why: str
+    since: float
+    stamp: float
+
+
 @message("eica.ClockTick")
 class ClockTick(Message):
     """Replay time published by a replay source, followed by nodes at a speed factor."""
@@ -258,7 +282,7 @@ CORE_MESSAGES: tuple[type[Message], ...] = (
     Action, ReflexAction, ChannelCommand, TraceEntry, IntegratorTrace,
     SetAttentionality, SetIntentionality, ShiftIntentionality, CreateComponent,
     DropComponent, SafeStop, EStop, EStopReset, ActorStatus, NodeStatus, ClockTick, Sample,
-    ArraySample,
+    ArraySample, Departures, ExecuterHold,
 )
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 import zlib
 from typing import Any
 
@@ -26,14 +27,22 @@ from .attention import Ticking
 from .bus import Bus, Stream
 from .clock import Clock, VirtualClock
 from .config import ActorSpec, SwarmConfig
-from .creations import NODE_STATUS_SUFFIX, Creations, reporter_name
+from .creations import (
+    DEPARTED_SUFFIX,
+    HOLD_SUFFIX,
+    NODE_STATUS_SUFFIX,
+    Creations,
+    reporter_name,
+)
 from .errors import ConfigError, EicaError, EscalationError, InvalidParameter
 from .integrator import IntegratorParams
 from .kinds import MotorPlan, Process
 from .messages import (
     ActorStatus,
     CreateComponent,
+    Departures,
     DropComponent,
+    ExecuterHold,
     Message,
     NodeStatus,
     SafeStop,
@@ -356,6 +365,7 @@ class StatusReporter(Process):
     sweeps the node's kept creations (``Creations.sweep``)."""
 
     base_rate_hz = 1.0
+    _hold_since: dict[str, float] | None = None  # executer -> when its hold was first seen
 
     async def step(self) -> None:
         node: Node = self.params
@@ -364,3 +374,37 @@ class StatusReporter(Process):
         node.creations.sweep()
         if not node.clock.virtual:
             self.publish(Category.STATUS, f"{node.name}{NODE_STATUS_SUFFIX}", node_status(node))
+            self._publish_holds(node)
+            departed = node.creations.departed
+            if departed:
+                self.publish(Category.STATUS, f"{node.name}{DEPARTED_SUFFIX}",
+                             Departures(node.name, dict(departed), node.clock.now()))
+
+    def _publish_holds(self, node: Node) -> None:
+        since = self._hold_since
+        if since is None:
+            since = self._hold_since = {}
+        for name, h in list(node.handles.items()):
+            if h.actor.kind is not Kind.EXECUTER:
+                continue
+            why = executer_hold(h.actor)
+            if not why:
+                since.pop(name, None)
+            elif name not in since:
+                since[name] = time.time()  # first seen by this reporter (a period's accuracy)
+            self.publish(Category.STATUS, f"{name}{HOLD_SUFFIX}",
+                         ExecuterHold(name, why, since.get(name, 0.0), node.clock.now()))
+
+
+def executer_hold(actor: object) -> str:
+    """Why an executer holds the robot, "" while it follows commands: its safety governor's
+    mode where it has one (robovie's: watchdog, commander lost, e-stop), else its own
+    ``holding`` flag (the example's), else its commander's liveliness."""
+    mode = getattr(getattr(getattr(actor, "governor", None), "mode", None), "value", None)
+    if isinstance(mode, str):
+        return "" if mode == "tracking" else mode
+    commander_lost = getattr(actor, "commander_alive", None) is False
+    holding = getattr(actor, "holding", None)
+    if isinstance(holding, bool):
+        return ("hold_commander_lost" if commander_lost else "hold_watchdog") if holding else ""
+    return "hold_commander_lost" if commander_lost else ""

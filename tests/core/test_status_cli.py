@@ -56,3 +56,28 @@ def test_names_fold_rather_than_cut_at_80_columns(monkeypatch: pytest.MonkeyPatc
     first_column = "".join(line.split()[0] for line in out.splitlines()[4:7])
     assert first_column == "mutual_attention_process", out
     assert "rej" in out.splitlines()[2]  # every column is there
+
+
+def test_gone_actors_and_a_holding_executer_fit_80_columns(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import time
+
+    import rich.console
+
+    real = rich.console.Console
+
+    def terminal(*args: object, **kwargs: object) -> rich.console.Console:
+        return real(*args, **{**kwargs, "width": 80, "force_terminal": True,  # type: ignore[arg-type]
+                              "color_system": None})
+
+    monkeypatch.setattr(rich.console, "Console", terminal)
+    now = time.time()
+    executer = {**_row("executer"), "kind": "executer", "hold": "hold_commander_lost",
+                "hold_since": now - 75}
+    render([executer, {"actor": "integrator", "alive": False, "gone_since": now - 75}])
+    out = capsys.readouterr().out
+    assert all(len(line) <= 80 for line in out.splitlines()), out
+    text = " ".join(out.split())  # long lines wrap at 80
+    assert "integrator gone" in text and "gone since " in text and "(75s ago): integrator" in text
+    assert "executer executer: HOLDING the robot since" in text and "(75s)" in text
+    assert "its commander vanished" in text
