@@ -131,8 +131,8 @@ def _fig3(stem: Path, run: RunResult, mark: str) -> str:
     threshold = ("" if run.mute_threshold is None else
                  f"Dashed: the integrator's mute threshold ({run.mute_threshold:g}): a plan "
                  "below it is muted. ")
-    band = ("Shaded, and the bottom strip: the plan that drove the head (the integrator's "
-            "selection; white: none)." if spans else
+    band = ("Shaded, and the bottom strip in the panels' colours: the plan that drove the "
+            "head (the integrator's selection; white: none)." if spans else
             "(Which plan drove the head was not recorded for this run.)")
     return _save(fig, stem, f"Intentionality of each plan, one panel each. {threshold}{band}",
                  mark)
@@ -146,7 +146,7 @@ def _n_scenarios(noise: dict[str, Any]) -> str:
 
 
 def _fig5(stem: Path, noise: dict[str, Any], table: dict[str, Any], mark: str) -> str:
-    fig, ax = plt.subplots(figsize=(7, 4.8))
+    fig, ax = plt.subplots(figsize=(10, 4.8))
     x = 100 * np.asarray(noise["levels"])
     for b, label in LABELS.items():
         c = COLOURS[b]
@@ -162,7 +162,8 @@ def _fig5(stem: Path, noise: dict[str, Any], table: dict[str, Any], mark: str) -
     ax.set(xlabel=ERROR_LEVEL, ylabel="time in behaviour (%)",
            title="Fig. 5: effect of the error level on the robot's behaviour")
     ax.xaxis.label.set_fontsize(8)
-    ax.legend(fontsize=6.5, ncol=2, loc="best")
+    # beside the axes, not over the curves (which fill the whole range)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(alpha=0.3)
     return _save(fig, stem, f"Mean ± s.d. over {_n_scenarios(noise)} per level. Dashed: the "
                  "human-human values (mutual attention: unknown); stars: the paper's "
@@ -192,7 +193,7 @@ def _fig_error(stem: Path, noise: dict[str, Any], table: dict[str, Any], b: str,
 
 def equation(coefficients: tuple[float, ...] | list[float], scale: float = 100.0) -> str:
     """A fit's equation as plotted: y (%) against x, the coefficients times ``scale``."""
-    terms = [f"{scale * coefficients[0]:.2f}"]
+    terms = [f"{scale * coefficients[0]:.2f}".replace("-", "−")]
     for k, c in enumerate(coefficients[1:], start=1):
         power = "x" if k == 1 else f"x{'²³'[k - 2] if k <= 3 else f'^{k}'}"
         sign = "−" if c < 0 else "+"
