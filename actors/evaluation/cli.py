@@ -130,6 +130,11 @@ def handler(args: argparse.Namespace) -> int:
     except EicaError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # every run is kept: only the report is owed
+        print(f"interrupted while writing the report: all {len(ev.results)} runs are kept in "
+              f"{out / STORE_FOLDER}; write it with: {_command(args, resume=True)}",
+              file=sys.stderr)
+        return 130
     overlap = results["calibration"]["reported_overlaps_calibration"]
     if overlap:
         print(f"warning: reported seeds {overlap} are calibration seeds: these results are not "
