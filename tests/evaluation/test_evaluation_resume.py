@@ -122,3 +122,21 @@ def test_a_stopped_evaluation_reports_partially_and_resumes_to_the_full_result(
                     store=RunStore.open(fresh, print_, resume=False))
     assert json.dumps(_comparable(write_report(fresh, once, cfg))) == \
         json.dumps(_comparable(whole))
+
+
+def test_a_stop_before_any_run_ended_keeps_the_builds_and_writes_no_report(
+        tmp_path: Path, cfg: EvaluationConfig) -> None:
+    store = RunStore.open(tmp_path, fingerprint(cfg, PLAN.duration_s), resume=False)
+    put = store.put_build
+
+    def put_then_stop(built: Any) -> None:
+        put(built)
+        raise KeyboardInterrupt  # Ctrl-C, while the first scenario is being built
+
+    store.put_build = put_then_stop  # type: ignore[method-assign]
+    ev = evaluate(PLAN, cfg, progress=False, store=store)
+    assert (ev.stopped_by, len(ev.results), ev.n_planned) == ("SIGINT", 0, 2)
+    assert len(list(tmp_path.glob("runs/build-*.json"))) == 1
+    with pytest.raises(EvaluationError, match="no noise-free run"):
+        write_report(tmp_path, ev, cfg)
+    assert not (tmp_path / "report.md").exists()
