@@ -52,6 +52,9 @@ def render(r: dict[str, Any], cfg: EvaluationConfig) -> str:
 def _head(r: dict[str, Any]) -> str:
     t = r["table1"]
     dur = f", cut to {r['duration_s']:g} s each" if r["duration_s"] else ""
+    if r.get("resumed_runs"):
+        dur += (f" ({r['resumed_runs']} of them resumed from an earlier part: the wall time "
+                "and the memory are the last part's)")
     return (f"# Reactive gaze control: the paper's evaluation (§III–IV), reproduced\n\n"
             f"Command: `{r['command']}`. {r['n_runs']} runs of the full gaze swarm in virtual "
             f"time{dur} on {len(t.get('scenarios', []))} reported scenarios (seeds "

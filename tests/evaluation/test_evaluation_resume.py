@@ -114,7 +114,9 @@ def test_a_stopped_evaluation_reports_partially_and_resumes_to_the_full_result(
                        store=RunStore.open(out, print_, resume=True))
     assert (resumed.resumed, len(resumed.results), resumed.partial) == (1, 2, False)
     whole = write_report(out, resumed, cfg, "eica evaluate --out stopped --resume")
-    assert not whole["partial"] and "PARTIAL" not in (out / "report.md").read_text()
+    report = (out / "report.md").read_text()
+    assert not whole["partial"] and "PARTIAL" not in report
+    assert "(1 of them resumed from an earlier part" in report
 
     # the same evaluation uninterrupted: the same figures, to the bit
     fresh = tmp_path / "fresh"
