@@ -112,13 +112,15 @@ def handler(args: argparse.Namespace) -> int:
         store = RunStore.open(out, fingerprint(cfg, plan.duration_s),
                               resume=getattr(args, "resume", False))
         with _sigterm_as_interrupt():
-            ev = evaluate(plan, cfg, progress=not args.no_progress, store=store,
-                          log_level=_worker_log_level(getattr(args, "log_level", "warning")))
+            try:
+                ev = evaluate(plan, cfg, progress=not args.no_progress, store=store,
+                              log_level=_worker_log_level(getattr(args, "log_level", "warning")))
+            except EvaluationError as exc:  # a run failed: the others are kept
+                raise _RunFailed(f"{exc}\nthe finished runs are kept in "
+                                 f"{out / STORE_FOLDER}: fix the cause and rerun with "
+                                 "--resume to run only the rest") from exc
     except EicaError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        if isinstance(exc, EvaluationError) and (out / STORE_FOLDER).is_dir():
-            print(f"the finished runs are kept in {out / STORE_FOLDER}: fix the cause and "
-                  "rerun with --resume to run only the rest", file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # before the pool started: nothing ran
         print("interrupted: nothing ran, no report written", file=sys.stderr)
@@ -148,6 +150,10 @@ def handler(args: argparse.Namespace) -> int:
           f"{t['gaze_toward_instructor']['std']:.1f}, mutual attention "
           f"{t['mutual_attention']['mean']:.1f}% ± {t['mutual_attention']['std']:.1f}")
     return 0
+
+
+class _RunFailed(EvaluationError):
+    """A failed run, with where the finished ones are kept."""
 
 
 def _partial(args: argparse.Namespace, ev: Evaluation, cfg: EvaluationConfig) -> int:

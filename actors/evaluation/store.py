@@ -36,6 +36,10 @@ FORMAT = 1
 
 #: the packages whose code makes a run's figures (their .py files and native modules)
 _CODE_PACKAGES = ("actors", "eica_async", "transports")
+#: what only summarises, draws or schedules stored runs: a change there (a figure's
+#: legend) needs no run again, the report is made afresh from the runs on every resume
+_NOT_IN_RUNS = frozenset(f"actors/evaluation/{m}.py" for m in (
+    "cli", "evaluate", "figures", "report", "stats", "store", "summary"))
 
 Fingerprint = dict[str, str]
 
@@ -60,13 +64,15 @@ def fingerprint(cfg: EvaluationConfig, duration_s: float | None) -> dict[str, st
 
 
 def code_hash() -> str:
-    """One hash over the source and native modules of the packages that make a run."""
+    """One hash over the source and native modules of the packages that make a run (not
+    those that only report on stored runs)."""
     root = Path(__file__).resolve().parents[2]
     h = hashlib.sha256()
     for pkg in _CODE_PACKAGES:
         for f in sorted((root / pkg).rglob("*")):
-            if f.suffix in (".py", ".so") and f.is_file():
-                h.update(f.relative_to(root).as_posix().encode() + b"\0")
+            rel = f.relative_to(root).as_posix()
+            if f.suffix in (".py", ".so") and rel not in _NOT_IN_RUNS and f.is_file():
+                h.update(rel.encode() + b"\0")
                 h.update(f.read_bytes())
     return h.hexdigest()[:16]
 

@@ -142,3 +142,22 @@ def test_a_stop_before_any_run_ended_keeps_the_builds_and_writes_no_report(
     with pytest.raises(EvaluationError, match="no noise-free run"):
         write_report(tmp_path, ev, cfg)
     assert not (tmp_path / "report.md").exists()
+
+
+def test_the_code_hash_leaves_out_what_only_reports(tmp_path: Path,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    """A change to a figure's legend must not make 126 runs run again; a change to what
+    makes a run must."""
+    from actors.evaluation import store
+
+    root = tmp_path / "tree"
+    for rel in ("actors/evaluation/figures.py", "actors/evaluation/runs.py",
+                "eica_async/node.py", "transports/x.py"):
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text("a = 1\n")
+    monkeypatch.setattr(store, "__file__", str(root / "actors/evaluation/store.py"))
+    before = store.code_hash()
+    (root / "actors/evaluation/figures.py").write_text("a = 2\n")
+    assert store.code_hash() == before
+    (root / "actors/evaluation/runs.py").write_text("a = 2\n")
+    assert store.code_hash() != before
