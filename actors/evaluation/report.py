@@ -30,10 +30,21 @@ def write_report(out: str | Path, ev: Evaluation, cfg: EvaluationConfig,
     results["command"] = command
     fig3 = next((r for r in ev.results if r.intentionality is not None), None)
     results["figures"] = write_figures(folder, results, fig3)
+    results["graph"] = _graph(folder, cfg.gaze_config)
     # report.md last: it exists only when the rest is complete (each file written whole)
     _write(folder / "results.json", json.dumps(_plain(results), indent=1) + "\n")
     _write(folder / "report.md", render(results, cfg))
     return results
+
+
+def _graph(folder: Path, gaze_config: Path) -> str:
+    """The swarm the runs started, drawn (``eica graph``): the file name, or why there is none."""
+    from eica_async.graph import GraphvizMissing, write_picture
+
+    try:
+        return write_picture(gaze_config, folder / "graph.svg").name
+    except GraphvizMissing as exc:
+        return f"not drawn: {exc}"
 
 
 def _write(path: Path, text: str) -> None:
@@ -260,10 +271,16 @@ def _seeds(seeds: list[int]) -> str:
 
 
 def _figures(r: dict[str, Any]) -> str:
+    graph = r.get("graph", "")
+    drawn = graph.endswith(".svg")
+    swarm = ("## The swarm\n\nEvery actor of the gaze config the runs started, its group, "
+             "rate and topics (`eica graph`): " + (f"\n\n![the gaze swarm]({graph})\n"
+                                                    if drawn else f"{graph}.\n"))
     if not r["figures"]:
-        return ""
-    return ("## Figures\n\nEach at 300 dpi, and as a vector PDF of the same name beside it "
-            "(for a paper).\n\n" + "\n".join(f"![{f}]({f})" for f in r["figures"]) + "\n")
+        return swarm
+    return (swarm + "\n## Figures\n\nEach at 300 dpi, and as a vector PDF of the same name "
+            "beside it (for a paper).\n\n" + "\n".join(f"![{f}]({f})" for f in r["figures"])
+            + "\n")
 
 
 def _definitions(r: dict[str, Any]) -> str:

@@ -52,6 +52,9 @@ def test_a_tiny_evaluation_writes_a_complete_report(report: Path) -> None:
     for run in r["runs"]:
         assert run["pose_samples"] > 0 and run["robot_s"] == pytest.approx(20.0, abs=0.1)
     assert "## Table I" in (report / "report.md").read_text()
+    # the swarm it ran, drawn (graphviz is one of .ci/debian-packages.txt)
+    assert r["graph"] == "graph.svg" and "human_head" in (report / "graph.svg").read_text()
+    assert "![the gaze swarm](graph.svg)" in (report / "report.md").read_text()
 
 
 def test_the_noise_free_run_is_table1(report: Path) -> None:
