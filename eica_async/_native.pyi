@@ -1,5 +1,8 @@
 """Type stubs of the native core (Rust, native/src/py.rs)."""
 
+from collections.abc import Callable, Sequence
+from typing import Any, Self
+
 import numpy as np
 import numpy.typing as npt
 
@@ -101,6 +104,112 @@ class ServoBus:
     def reboot(self, i: int, /) -> None: ...
     def motor_positions(self) -> list[float]:
         """The motors' exact positions (counts, float)."""
+    hooked: bool
+    """True: a ``SimLink`` hands this bus's packets to the Python bus object's ``receive``
+    (fault injection, a tap) instead of to the native servos."""
+
+# -- the bus master and the simulated link (native/src/py_master.rs) ----------------------
+
+class SimLink:
+    """The simulated half-duplex link over a ``ServoBus`` (``bus``: one, or an object whose
+    ``core`` is one and whose ``receive(data, t, t_first)`` -> [(start s, bytes, servo id,
+    late, packets)] is called while ``core.hooked``). ``baud`` > 0; a packet takes
+    ``bytes * 10 / baud`` s. Extra arguments are left to a subclass's ``__init__``."""
+
+    def __init__(self, bus: object, baud: int, *args: object, **kwargs: object) -> None: ...
+    def set_impair(self, impair: Callable[[bytes, float, str], bytes | None] | None, /) -> None:
+        """The fault injector: ``impair(data, t s, "to_bus" | "to_host")`` -> the bytes
+        delivered, or None (dropped); None removes it."""
+    @property
+    def baud(self) -> int: ...
+    @property
+    def free_at(self) -> float:
+        """When the wire is next free, s."""
+    def stats_tuple(self) -> tuple[int, int, int, int, int, int, int, float]:
+        """(bytes_to_bus, bytes_to_host, packets_to_bus, packets_to_host, dropped, corrupted,
+        flushed_bytes, busy_s)."""
+    def transfer_time(self, nbytes: int, /) -> float:
+        """Seconds ``nbytes`` bytes take on the wire."""
+    def send(self, data: bytes | bytearray, t: float, /) -> float:
+        """Transmit from ``t`` (s, or when the wire is free); when the last byte left, s."""
+    def read_until(self, deadline: float, /) -> tuple[bytes, float]:
+        """(bytes arrived by ``deadline`` s, when the last arrived s; -1.0: none)."""
+    def clear_rx(self) -> int:
+        """Drop what is waiting; how many bytes."""
+
+class CycleReport:
+    """One bus cycle's outcome. Arrays (n,), this report's own, last known values."""
+
+    @property
+    def t_start(self) -> float: ...
+    @property
+    def t_end(self) -> float: ...
+    @property
+    def overrun(self) -> bool:
+        """The cycle's traffic took longer than one bus cycle."""
+    @property
+    def fresh(self) -> npt.NDArray[np.bool_]:
+        """(n,) read this cycle."""
+    @property
+    def goal_raw(self) -> npt.NDArray[np.int32]:
+        """(n,) Goal Position, counts."""
+    @property
+    def present_raw(self) -> npt.NDArray[np.int32]:
+        """(n,) Present Position, counts."""
+    @property
+    def velocity_raw(self) -> npt.NDArray[np.int32]:
+        """(n,) Present Velocity, 0.229 rpm units."""
+    @property
+    def events(self) -> tuple[Any, ...]:
+        """The faults detected since the previous report (``make_event``'s records)."""
+
+class BusMaster:
+    """The bus master for servos ``ids`` on ``link`` (a ``SimLink``: all native; else any
+    object with send/read_until/clear_rx/transfer_time). ``make_event(t s, servo id, kind,
+    detail)`` builds a detected fault's record (kind: ``master.Detected`` value). Times s."""
+
+    def __new__(cls, link: object, ids: list[int], cycle_s: float,
+                timeout_margin_s: float = 0.0005, return_delay_s: float = 0.0,
+                make_event: Callable[[float, int, str, str], Any] | None = None) -> Self: ...
+    @property
+    def link(self) -> Any: ...
+    @property
+    def ids(self) -> tuple[int, ...]: ...
+    @property
+    def cycle_s(self) -> float: ...
+    t: float
+    """When the last transaction ended, s."""
+    @property
+    def blocked(self) -> npt.NDArray[np.bool_]:
+        """(n,) goal writes blocked (a hardware error until a reboot), a copy."""
+    def cycle(self, now: float, goals_raw: npt.ArrayLike | None = None,
+              mask: npt.ArrayLike | None = None) -> CycleReport:
+        """Sync write ``goals_raw`` (n,) counts, cast into int32 as numpy casts, where ``mask``
+        (n,) bool and not blocked; then sync read the state; from ``now`` s. One call."""
+    def write_goals(self, goals_raw: npt.ArrayLike, mask: npt.ArrayLike | None,
+                    now: float, /) -> None:
+        """The sync write of ``cycle`` alone."""
+    def read_state(self, now: float, t_start: float | None = None) -> CycleReport:
+        """The sync read of ``cycle`` alone (``t_start``: the report's, default ``now``)."""
+    def ping(self, sid: int, now: float, /) -> int | None:
+        """Model number of servo ``sid``, or None (no answer)."""
+    def read(self, sid: int, address: int, length: int, now: float, /) -> bytes | None: ...
+    def write(self, sid: int, address: int, data: bytes | bytearray, now: float, /) -> bool: ...
+    def reboot(self, sid: int, now: float, /) -> bool:
+        """On success the servo's hardware error is cleared and its writes unblocked."""
+    def sync_write(self, address: int, length: int, items: Sequence[tuple[int, bytes]],
+                   now: float, /) -> None: ...
+    def sync_read(self, address: int, length: int, ids: Sequence[int], now: float, /
+                  ) -> dict[int, bytes]:
+        """Data of each servo that answered validly (the others become events)."""
+    def hardware_errors(self) -> npt.NDArray[np.int64]:
+        """(n,) latched Hardware Error Status (-1: alert seen, bits unreadable); read-only,
+        the same array until it changes."""
+    def health_rows(self) -> list[tuple[int, bool, int, int | None, bool, int,
+                                        dict[str, int], Any]]:
+        """Per servo (id, responding, hardware error, temperature °C or None, writes blocked,
+        ok reads, fault counts by kind, last event or None)."""
+
 # --- the gaze controller (native/src/py_gaze.rs) ---
 
 _F64 = npt.NDArray[np.float64]

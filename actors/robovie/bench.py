@@ -162,6 +162,7 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
         return receive(data, t, t_first)
 
     sim.receive = timed_receive  # this bench's own bus instance
+    sim.hooked = True  # the native link calls ``receive`` above (it adds ~1 µs per packet)
     key = bus.key(Category.COMMAND, "head")
     period = 1.0 / 50.0
     samples = np.empty(cycles)

@@ -9,7 +9,9 @@ A packet that fails its CRC is dropped, except that a unicast one gets a CRC-err
 
 Fault injection here: a status packet can be late (``timeout_p``: the servo answers after
 any master's time-out) and a servo can raise an overload or overheating hardware error at
-a bus step (``overload_p``, ``overheat_p``).
+a bus step (``overload_p``, ``overheat_p``). While any of these is configured the native
+link (``link.SerialLink``) hands packets to ``receive`` here; otherwise it gives them to
+the native servos itself and no Python runs per packet.
 """
 
 from __future__ import annotations
@@ -46,12 +48,32 @@ class SimulatedBus:
         log: FaultLog | None = None,
     ) -> None:
         self.bank = bank
-        self._core = bank.core
+        self.core = self._core = bank.core
         self._core.cycle_s = cycle_s
         self.cycle_s = cycle_s
-        self.faults = faults or FaultConfig()
         self._dice = dice or Dice(np.random.default_rng(0))
         self.log = log if log is not None else FaultLog()
+        self.faults = faults or FaultConfig()
+
+    @property
+    def faults(self) -> FaultConfig:
+        return self._faults
+
+    @faults.setter
+    def faults(self, faults: FaultConfig) -> None:
+        self._faults = faults
+        self.hooked = faults.timeout_p > 0.0 or faults.overload_p > 0.0 or faults.overheat_p > 0.0
+
+    @property
+    def hooked(self) -> bool:
+        """True: a ``SerialLink`` hands every packet to ``receive`` here (set while bus faults
+        are configured; a bench sets it to time packets). False: the native link gives
+        them to the native servos directly."""
+        return self._core.hooked
+
+    @hooked.setter
+    def hooked(self, on: bool) -> None:
+        self._core.hooked = on
 
     @property
     def steps(self) -> int:
@@ -72,7 +94,7 @@ class SimulatedBus:
     # -- time ---------------------------------------------------------------------------
 
     def _hw_faults(self) -> bool:
-        return self.faults.overload_p > 0.0 or self.faults.overheat_p > 0.0
+        return self._faults.overload_p > 0.0 or self._faults.overheat_p > 0.0
 
     def advance_to(self, t: float) -> None:
         """Run every bus step due at or before ``t``."""

@@ -15,3 +15,5 @@ mod py;
 mod py_bus;
 #[cfg(feature = "python")]
 mod py_gaze;
+#[cfg(feature = "python")]
+mod py_master;

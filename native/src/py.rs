@@ -20,6 +20,7 @@ fn crc16_of(data: &[u8], init: Option<u16>) -> u16 {
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(crc16_of, m)?)?;
     crate::py_bus::register(m)?;
+    crate::py_master::register(m)?;
     crate::py_gaze::register(m)?;
     Ok(())
 }

@@ -28,7 +28,7 @@ fn kind_name(k: ErrorKind) -> &'static str {
     }
 }
 
-fn to_py_err(e: RustPacketError) -> PyErr {
+pub(crate) fn packet_error(e: RustPacketError) -> PyErr {
     PacketError::new_err((kind_name(e.kind), e.message, e.servo_id))
 }
 
@@ -55,7 +55,7 @@ fn encode_packet<'py>(
                 py.None(),
             ))
         })?;
-    let pkt = p::encode(sid, byte(instruction, "instruction")?, params).map_err(to_py_err)?;
+    let pkt = p::encode(sid, byte(instruction, "instruction")?, params).map_err(packet_error)?;
     Ok(PyBytes::new(py, &pkt))
 }
 
@@ -72,7 +72,7 @@ fn encode_status_packet<'py>(
         byte(error, "error byte")?,
         params,
     )
-    .map_err(to_py_err)?;
+    .map_err(packet_error)?;
     Ok(PyBytes::new(py, &pkt))
 }
 
@@ -83,7 +83,7 @@ fn decode_packet<'py>(
     py: Python<'py>,
     packet: &[u8],
 ) -> PyResult<(u8, u8, Bound<'py, PyBytes>, u8)> {
-    let pkt = p::decode(packet).map_err(to_py_err)?;
+    let pkt = p::decode(packet).map_err(packet_error)?;
     Ok((
         pkt.servo_id,
         pkt.instruction,
@@ -101,7 +101,7 @@ fn stuff<'py>(py: Python<'py>, region: &[u8]) -> Bound<'py, PyBytes> {
 /// The inverse of `stuff`; PacketError('framing', ...) for a lone FF FF FD.
 #[pyfunction]
 fn unstuff<'py>(py: Python<'py>, region: &[u8]) -> PyResult<Bound<'py, PyBytes>> {
-    Ok(PyBytes::new(py, &p::unstuff(region).map_err(to_py_err)?))
+    Ok(PyBytes::new(py, &p::unstuff(region).map_err(packet_error)?))
 }
 
 fn items<'py>(py: Python<'py>, items: Vec<Item>) -> PyResult<Bound<'py, PyList>> {
@@ -190,8 +190,12 @@ impl PacketParser {
 
 /// Simulated X-series servos on one bus (see native/src/dynamixel/bus.rs).
 #[pyclass(module = "eica_async._native")]
-struct ServoBus {
-    inner: Bus,
+pub struct ServoBus {
+    pub(crate) inner: Bus,
+    /// True: a `SimLink` hands this bus's packets to the Python bus object's `receive`
+    /// (fault injection, or a tap) instead of to the native servos directly.
+    #[pyo3(get, set)]
+    pub(crate) hooked: bool,
 }
 
 type Spec = (u8, u16, f64, i64, i64, i64, i64, u8);
@@ -258,6 +262,7 @@ impl ServoBus {
         }
         Ok(ServoBus {
             inner: Bus::new(&out, cycle_s),
+            hooked: false,
         })
     }
 

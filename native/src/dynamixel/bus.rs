@@ -24,6 +24,8 @@ pub struct Reply {
     pub servo_id: u8,
     /// > 1: `packets` equal-sized status packets of consecutive servos, back to back.
     pub packets: u32,
+    /// A timed-out answer (fault injection): it arrives after the master gave up.
+    pub late: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -181,6 +183,7 @@ impl Bus {
                     data,
                     servo_id: s.id(),
                     packets: 1,
+                    late: false,
                 });
             }
         }
@@ -196,6 +199,7 @@ impl Bus {
                 data,
                 servo_id,
                 packets: k,
+                late: false,
             });
         } else {
             out.extend(packets);
@@ -541,6 +545,7 @@ impl Bus {
             data,
             servo_id: s.id(),
             packets: 1,
+            late: false,
         })
     }
 

@@ -1,7 +1,17 @@
-//! The bus master's side of a sync read: the status packets of a read window sorted out per
-//! servo (what answered, with what, and why the others did not).
+//! The bus master (`actors/robovie/master.py` is its Python face): Protocol 2.0
+//! transactions over a link, and fault detection every cycle.
+//!
+//! One `cycle` is a sync write of the goal positions, then a sync read of 20 bytes from
+//! address 116 (goal, tick, moving, moving status, PWM, current, velocity, position) from
+//! every servo. Faults are detected inside that cycle and reported as events:
+//! no valid status by the deadline (no response), a status failing its CRC or framing, a
+//! status with an error number, a goal read back that differs from the one written this
+//! cycle (the only trace of a lost broadcast sync write), and the alert bit, on which the
+//! master reads Hardware Error Status and Present Temperature at once and blocks the
+//! servo's goal writes until a reboot succeeds.
 
-use super::protocol::{ErrorKind, StreamParser, STATUS};
+use super::protocol::{self as p, inst, ErrorKind, Packet, PacketError, StreamParser, STATUS};
+use super::table::addr;
 
 /// Per servo outcome of a read window.
 pub mod outcome {
@@ -73,6 +83,593 @@ pub fn sort_status_block(rx: &[u8], ids: &[u8], length: usize) -> (Vec<u8>, Vec<
         }
     }
     (outcome, detail, data)
+}
+
+/// The 20 bytes read every cycle start at Goal Position.
+pub const STATE_ADDR: u16 = addr::GOAL_POSITION;
+pub const STATE_LEN: usize = 20;
+/// A status packet's bytes besides its parameters.
+const STATUS_OVERHEAD: usize = 11;
+/// Bits of Hardware Error Status, as `servo.HwError` names them.
+const HW_BITS: [(u8, &str); 5] = [
+    (0x01, "input_voltage"),
+    (0x04, "overheating"),
+    (0x08, "encoder"),
+    (0x10, "electrical_shock"),
+    (0x20, "overload"),
+];
+
+/// What the master talks to: the simulated link, or a real port behind Python.
+pub trait Link {
+    type Error;
+    /// Transmit from `t`; the time the last byte left.
+    fn send(&mut self, data: &[u8], t: f64) -> Result<f64, Self::Error>;
+    /// Bytes arrived by `deadline` and when the last arrived (-1: none).
+    fn read_until(&mut self, deadline: f64) -> Result<(Vec<u8>, f64), Self::Error>;
+    fn clear_rx(&mut self) -> Result<usize, Self::Error>;
+    fn transfer_time(&mut self, nbytes: usize) -> Result<f64, Self::Error>;
+}
+
+/// A detected fault's kind (the values of `master.Detected`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Detected {
+    NoResponse = 0,
+    CrcError = 1,
+    FramingError = 2,
+    StatusError = 3,
+    GoalMismatch = 4,
+    HardwareError = 5,
+}
+
+impl Detected {
+    pub const ALL: [Detected; 6] = [
+        Detected::NoResponse,
+        Detected::CrcError,
+        Detected::FramingError,
+        Detected::StatusError,
+        Detected::GoalMismatch,
+        Detected::HardwareError,
+    ];
+
+    pub fn value(self) -> &'static str {
+        match self {
+            Detected::NoResponse => "no_response",
+            Detected::CrcError => "crc_error",
+            Detected::FramingError => "framing_error",
+            Detected::StatusError => "status_error",
+            Detected::GoalMismatch => "goal_mismatch",
+            Detected::HardwareError => "hardware_error",
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    pub t: f64,
+    pub servo_id: u8,
+    pub kind: Detected,
+    pub detail: String,
+}
+
+/// One cycle's outcome; the state is the last known (for servos not read this cycle too).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    pub t_start: f64,
+    pub t_end: f64,
+    pub overrun: bool,
+    pub fresh: Vec<bool>,
+    pub goal: Vec<i32>,
+    pub present: Vec<i32>,
+    pub velocity: Vec<i32>,
+    pub events: Vec<Event>,
+}
+
+/// A caller's mistake (not a bus fault: those are events).
+#[derive(Clone, Debug, PartialEq)]
+pub enum MasterError<E> {
+    Link(E),
+    Packet(PacketError),
+    /// Argument errors: a message.
+    Value(String),
+}
+
+impl<E> From<PacketError> for MasterError<E> {
+    fn from(e: PacketError) -> Self {
+        MasterError::Packet(e)
+    }
+}
+
+type Res<T, E> = Result<T, MasterError<E>>;
+
+fn at_i32(b: &[u8], at: usize) -> i32 {
+    let mut w = [0u8; 4];
+    w.copy_from_slice(&b[at..at + 4]);
+    i32::from_le_bytes(w)
+}
+
+/// Master for servos `ids` (in joint order) on one link.
+#[derive(Clone, Debug)]
+pub struct Master {
+    pub ids: Vec<u8>,
+    pub cycle_s: f64,
+    pub margin_s: f64,
+    pub return_delay_s: f64,
+    /// The time the last transaction ended, s.
+    pub t: f64,
+    pub goal: Vec<i32>,
+    pub present: Vec<i32>,
+    pub velocity: Vec<i32>,
+    /// Per servo: the goal written and not yet read back.
+    pending: Vec<Option<i32>>,
+    pub blocked: Vec<bool>,
+    /// Latched Hardware Error Status (-1: alert seen, bits unreadable).
+    pub hw: Vec<i64>,
+    /// Bumped whenever `hw` changes (so a caller may keep a copy until then).
+    pub hw_version: u64,
+    pub temperature: Vec<Option<i64>>,
+    pub responding: Vec<bool>,
+    pub missed: Vec<u64>,
+    /// Per servo, count per `Detected` (in `Detected::ALL` order).
+    pub faults: Vec<[u64; 6]>,
+    pub last: Vec<Option<Event>>,
+    events: Vec<Event>,
+    pub reads: u64,
+    sync_read_all: Vec<u8>,
+    read_wait: f64,
+}
+
+impl Master {
+    pub fn new<L: Link + ?Sized>(
+        link: &mut L,
+        ids: &[u8],
+        cycle_s: f64,
+        margin_s: f64,
+        return_delay_s: f64,
+    ) -> Res<Self, L::Error> {
+        if let Some(&bad) = ids.iter().find(|&&s| s > p::MAX_ID) {
+            return Err(MasterError::Value(format!(
+                "servo id {bad} is not a unicast id (0..={})",
+                p::MAX_ID
+            )));
+        }
+        let n = ids.len();
+        let mut params = vec![0u8; 4];
+        params[..2].copy_from_slice(&STATE_ADDR.to_le_bytes());
+        params[2..].copy_from_slice(&(STATE_LEN as u16).to_le_bytes());
+        params.extend_from_slice(ids);
+        let sync_read_all = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &params)?;
+        let mut m = Master {
+            ids: ids.to_vec(),
+            cycle_s,
+            margin_s,
+            return_delay_s,
+            t: 0.0,
+            goal: vec![0; n],
+            present: vec![0; n],
+            velocity: vec![0; n],
+            pending: vec![None; n],
+            blocked: vec![false; n],
+            hw: vec![0; n],
+            hw_version: 0,
+            temperature: vec![None; n],
+            responding: vec![false; n],
+            missed: vec![0; n],
+            faults: vec![[0; 6]; n],
+            last: vec![None; n],
+            events: Vec::new(),
+            reads: 0,
+            sync_read_all,
+            read_wait: 0.0,
+        };
+        m.read_wait = m.wait(link, n * (STATUS_OVERHEAD + STATE_LEN), n)?;
+        Ok(m)
+    }
+
+    fn wait<L: Link + ?Sized>(
+        &self,
+        link: &mut L,
+        nbytes: usize,
+        npackets: usize,
+    ) -> Res<f64, L::Error> {
+        let tt = link.transfer_time(nbytes).map_err(MasterError::Link)?;
+        Ok(self.return_delay_s * npackets as f64 + tt + self.margin_s)
+    }
+
+    fn position(&self, sid: u8) -> Option<usize> {
+        self.ids.iter().position(|&s| s == sid)
+    }
+
+    // -- the cycle ------------------------------------------------------------------------
+
+    /// Sync write `goals` (where `mask`) then sync read the state, from `now`.
+    pub fn cycle<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        now: f64,
+        goals: Option<&[i32]>,
+        mask: Option<&[bool]>,
+    ) -> Res<Report, L::Error> {
+        let t0 = if now > self.t { now } else { self.t };
+        if let Some(g) = goals {
+            self.write_goals(link, g, mask, t0)?;
+        }
+        self.read_state(link, self.t, Some(t0))
+    }
+
+    /// Sync write Goal Position to the masked servos that are not blocked.
+    pub fn write_goals<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        goals: &[i32],
+        mask: Option<&[bool]>,
+        now: f64,
+    ) -> Res<(), L::Error> {
+        let n = self.ids.len();
+        if goals.len() != n || mask.is_some_and(|m| m.len() != n) {
+            return Err(MasterError::Value(format!(
+                "goals and mask must have one entry per servo ({n})"
+            )));
+        }
+        let ok: Vec<bool> = (0..n)
+            .map(|i| mask.is_none_or(|m| m[i]) && !self.blocked[i])
+            .collect();
+        if !ok.iter().any(|&o| o) {
+            return Ok(());
+        }
+        let t0 = if now > self.t { now } else { self.t };
+        link.clear_rx().map_err(MasterError::Link)?;
+        let mut params = Vec::with_capacity(4 + 5 * n);
+        params.extend_from_slice(&STATE_ADDR.to_le_bytes());
+        params.extend_from_slice(&4u16.to_le_bytes());
+        for i in (0..n).filter(|&i| ok[i]) {
+            params.push(self.ids[i]);
+            params.extend_from_slice(&goals[i].to_le_bytes());
+            self.pending[i] = Some(goals[i]);
+        }
+        let tx = p::encode(p::BROADCAST_ID, inst::SYNC_WRITE, &params)?;
+        self.t = link.send(&tx, t0).map_err(MasterError::Link)?;
+        Ok(())
+    }
+
+    /// Sync read every servo's state; detect and report faults (same cycle).
+    pub fn read_state<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        now: f64,
+        t_start: Option<f64>,
+    ) -> Res<Report, L::Error> {
+        let t0 = if now > self.t { now } else { self.t };
+        link.clear_rx().map_err(MasterError::Link)?;
+        let t_tx = link
+            .send(&self.sync_read_all, t0)
+            .map_err(MasterError::Link)?;
+        let deadline = t_tx + self.read_wait;
+        let (rx, t_last) = link.read_until(deadline).map_err(MasterError::Link)?;
+        let (outcomes, details, data) = sort_status_block(&rx, &self.ids, STATE_LEN);
+        self.reads += 1;
+        let fresh: Vec<bool> = outcomes.iter().map(|&o| o == outcome::OK).collect();
+        let all_ok = fresh.iter().all(|&f| f);
+        self.t = if all_ok { t_last } else { deadline };
+        for (i, &f) in fresh.iter().enumerate() {
+            if f {
+                let r = &data[i * STATE_LEN..(i + 1) * STATE_LEN];
+                self.goal[i] = at_i32(r, 0);
+                self.velocity[i] = at_i32(r, 12);
+                self.present[i] = at_i32(r, 16);
+            } else {
+                self.missed[i] += 1;
+            }
+        }
+        if !all_ok {
+            self.report(&outcomes, &details, t_tx);
+        }
+        self.check_goals(&data, &fresh);
+        // an alert bit is only seen in a valid status; the servos blocked already told us
+        let alerts: Vec<usize> = (0..self.ids.len())
+            .filter(|&i| fresh[i] && details[i] & p::ALERT_BIT != 0 && !self.blocked[i])
+            .collect();
+        for i in alerts {
+            self.hardware_error(link, i)?;
+        }
+        self.responding = fresh.clone();
+        let start = t_start.unwrap_or(t0);
+        Ok(Report {
+            t_start: start,
+            t_end: self.t,
+            overrun: self.t - start > self.cycle_s,
+            fresh,
+            goal: self.goal.clone(),
+            present: self.present.clone(),
+            velocity: self.velocity.clone(),
+            events: std::mem::take(&mut self.events),
+        })
+    }
+
+    /// Events for the servos that did not answer validly.
+    fn report(&mut self, outcomes: &[u8], details: &[u8], t: f64) {
+        for (i, (&o, &d)) in outcomes.iter().zip(details).enumerate() {
+            let (kind, detail) = match o {
+                outcome::NO_RESPONSE => (Detected::NoResponse, String::new()),
+                outcome::CRC_ERROR => (Detected::CrcError, String::new()),
+                outcome::FRAMING_ERROR => (Detected::FramingError, String::new()),
+                outcome::STATUS_ERROR => (Detected::StatusError, format!("error {d}")),
+                outcome::WRONG_LENGTH => (Detected::FramingError, format!("{d} data bytes")),
+                _ => continue,
+            };
+            self.event(i, t, kind, detail);
+        }
+    }
+
+    /// GOAL_MISMATCH for each servo read whose goal differs from the one written; those read
+    /// are checked off, the others stay pending.
+    fn check_goals(&mut self, data: &[u8], fresh: &[bool]) {
+        let n = self.ids.len();
+        let read = |i: usize| at_i32(data, i * STATE_LEN);
+        // every goal pending and read back as written (a silent servo's goal reads as 0)
+        if (0..n).all(|i| self.pending[i] == Some(read(i))) {
+            self.pending.iter_mut().for_each(|w| *w = None);
+            return;
+        }
+        for (i, &f) in fresh.iter().enumerate().take(n) {
+            let Some(w) = self.pending[i] else { continue };
+            if !f {
+                continue;
+            }
+            let g = read(i);
+            if g != w {
+                self.event(
+                    i,
+                    self.t,
+                    Detected::GoalMismatch,
+                    format!("wrote {w}, read {g}"),
+                );
+            }
+            self.pending[i] = None;
+        }
+    }
+
+    fn hardware_error<L: Link + ?Sized>(&mut self, link: &mut L, i: usize) -> Res<(), L::Error> {
+        let sid = self.ids[i];
+        let bits = self.read(link, sid, addr::HARDWARE_ERROR_STATUS, 1, self.t)?;
+        let temp = self.read(link, sid, addr::PRESENT_TEMPERATURE, 1, self.t)?;
+        self.blocked[i] = true;
+        self.hw[i] = bits.as_ref().map_or(-1, |b| i64::from(b[0]));
+        self.hw_version += 1;
+        self.temperature[i] = temp.map(|b| i64::from(b[0]));
+        let names: Vec<&str> = HW_BITS
+            .iter()
+            .filter(|(bit, _)| bits.as_ref().is_some_and(|b| b[0] & bit != 0))
+            .map(|&(_, name)| name)
+            .collect();
+        let names = if names.is_empty() {
+            "unknown".to_string()
+        } else {
+            names.join("|")
+        };
+        let temp = self.temperature[i].map_or("None".to_string(), |t| t.to_string());
+        self.event(
+            i,
+            self.t,
+            Detected::HardwareError,
+            format!("{names}, {temp} °C"),
+        );
+        Ok(())
+    }
+
+    fn event(&mut self, i: usize, t: f64, kind: Detected, detail: String) {
+        let ev = Event {
+            t,
+            servo_id: self.ids[i],
+            kind,
+            detail,
+        };
+        self.faults[i][kind as usize] += 1;
+        self.last[i] = Some(ev.clone());
+        self.events.push(ev);
+    }
+
+    /// Events detected outside a cycle's report (single transactions), handed out once.
+    pub fn take_events(&mut self) -> Vec<Event> {
+        std::mem::take(&mut self.events)
+    }
+
+    // -- single transactions ----------------------------------------------------------------
+
+    /// Send `tx` to one servo and wait for its status (with `nparams` data bytes).
+    fn transact<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        tx: &[u8],
+        sid: u8,
+        nparams: usize,
+        now: f64,
+    ) -> Res<Option<Packet>, L::Error> {
+        let t0 = if self.t > now { self.t } else { now };
+        link.clear_rx().map_err(MasterError::Link)?;
+        let t_tx = link.send(tx, t0).map_err(MasterError::Link)?;
+        let deadline = t_tx + self.wait(link, STATUS_OVERHEAD + nparams, 1)?;
+        let (rx, t_last) = link.read_until(deadline).map_err(MasterError::Link)?;
+        let mut parser = StreamParser::new();
+        let mut items = parser.feed(&rx);
+        items.extend(parser.flush());
+        let i = self.position(sid);
+        for item in items {
+            match item {
+                Ok(pkt) if pkt.instruction == STATUS && pkt.servo_id == sid => {
+                    self.t = t_last;
+                    let number = pkt.error & 0x7F;
+                    if let (true, Some(i)) = (number != 0, i) {
+                        self.event(i, t_last, Detected::StatusError, format!("error {number}"));
+                    }
+                    return Ok(Some(pkt));
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    if let Some(i) = i {
+                        let kind = if e.kind == ErrorKind::Crc {
+                            Detected::CrcError
+                        } else {
+                            Detected::FramingError
+                        };
+                        self.event(i, t_tx, kind, e.message);
+                    }
+                }
+            }
+        }
+        self.t = deadline;
+        if let Some(i) = i {
+            self.event(i, deadline, Detected::NoResponse, String::new());
+        }
+        Ok(None)
+    }
+
+    /// Model number of servo `sid`, or None if it did not answer.
+    pub fn ping<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        sid: u8,
+        now: f64,
+    ) -> Res<Option<u16>, L::Error> {
+        let tx = p::encode(sid, inst::PING, &[])?;
+        Ok(self
+            .transact(link, &tx, sid, 3, now)?
+            .filter(|st| st.params.len() >= 3)
+            .map(|st| u16::from_le_bytes([st.params[0], st.params[1]])))
+    }
+
+    pub fn read<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        sid: u8,
+        address: u16,
+        length: u16,
+        now: f64,
+    ) -> Res<Option<Vec<u8>>, L::Error> {
+        let mut params = address.to_le_bytes().to_vec();
+        params.extend_from_slice(&length.to_le_bytes());
+        let tx = p::encode(sid, inst::READ, &params)?;
+        let st = self.transact(link, &tx, sid, usize::from(length), now)?;
+        Ok(st
+            .filter(|st| st.error & 0x7F == 0 && st.params.len() == usize::from(length))
+            .map(|st| st.params))
+    }
+
+    pub fn write<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        sid: u8,
+        address: u16,
+        data: &[u8],
+        now: f64,
+    ) -> Res<bool, L::Error> {
+        let mut params = address.to_le_bytes().to_vec();
+        params.extend_from_slice(data);
+        let tx = p::encode(sid, inst::WRITE, &params)?;
+        let st = self.transact(link, &tx, sid, 0, now)?;
+        Ok(st.is_some_and(|st| st.error & 0x7F == 0))
+    }
+
+    /// Reboot servo `sid`; on success its hardware error is cleared and writes unblocked.
+    pub fn reboot<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        sid: u8,
+        now: f64,
+    ) -> Res<bool, L::Error> {
+        let tx = p::encode(sid, inst::REBOOT, &[])?;
+        let st = self.transact(link, &tx, sid, 0, now)?;
+        if st.is_none_or(|st| st.error & 0x7F != 0) {
+            return Ok(false);
+        }
+        let i = self
+            .position(sid)
+            .ok_or_else(|| MasterError::Value(format!("servo {sid} is not on this master")))?;
+        self.blocked[i] = false;
+        self.hw[i] = 0;
+        self.hw_version += 1;
+        Ok(true)
+    }
+
+    /// `items`: (servo id, `length` bytes) per servo.
+    pub fn sync_write<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        address: u16,
+        length: u16,
+        items: &[(u8, Vec<u8>)],
+        now: f64,
+    ) -> Res<(), L::Error> {
+        let mut params = address.to_le_bytes().to_vec();
+        params.extend_from_slice(&length.to_le_bytes());
+        for (sid, data) in items {
+            if data.len() != usize::from(length) {
+                return Err(MasterError::Packet(PacketError {
+                    kind: ErrorKind::Invalid,
+                    message: format!(
+                        "sync write data for id {sid} is {} bytes, not {length}",
+                        data.len()
+                    ),
+                    servo_id: None,
+                }));
+            }
+            params.push(*sid);
+            params.extend_from_slice(data);
+        }
+        let tx = p::encode(p::BROADCAST_ID, inst::SYNC_WRITE, &params)?;
+        link.clear_rx().map_err(MasterError::Link)?;
+        let t0 = if self.t > now { self.t } else { now };
+        self.t = link.send(&tx, t0).map_err(MasterError::Link)?;
+        Ok(())
+    }
+
+    /// Data from each servo that answered validly (the others are reported as events), in
+    /// the order of `ids`.
+    pub fn sync_read<L: Link + ?Sized>(
+        &mut self,
+        link: &mut L,
+        address: u16,
+        length: u16,
+        ids: &[u8],
+        now: f64,
+    ) -> Res<Vec<(u8, Vec<u8>)>, L::Error> {
+        let mut params = address.to_le_bytes().to_vec();
+        params.extend_from_slice(&length.to_le_bytes());
+        params.extend_from_slice(ids);
+        let tx = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &params)?;
+        let t0 = if self.t > now { self.t } else { now };
+        link.clear_rx().map_err(MasterError::Link)?;
+        let t_tx = link.send(&tx, t0).map_err(MasterError::Link)?;
+        let wait = self.wait(
+            link,
+            ids.len() * (STATUS_OVERHEAD + usize::from(length)),
+            ids.len(),
+        )?;
+        let deadline = t_tx + wait;
+        let (rx, _) = link.read_until(deadline).map_err(MasterError::Link)?;
+        self.t = deadline;
+        let mut out: Vec<(u8, Vec<u8>)> = Vec::new();
+        let mut parser = StreamParser::new();
+        let mut items = parser.feed(&rx);
+        items.extend(parser.flush());
+        for pkt in items.into_iter().flatten() {
+            if pkt.instruction == STATUS
+                && ids.contains(&pkt.servo_id)
+                && pkt.error & 0x7F == 0
+                && pkt.params.len() == usize::from(length)
+                && !out.iter().any(|(s, _)| *s == pkt.servo_id)
+            {
+                out.push((pkt.servo_id, pkt.params));
+            }
+        }
+        for &sid in ids {
+            if !out.iter().any(|(s, _)| *s == sid) {
+                if let Some(i) = self.position(sid) {
+                    self.event(i, deadline, Detected::NoResponse, String::new());
+                }
+            }
+        }
+        Ok(out)
+    }
 }
 
 #[cfg(test)]

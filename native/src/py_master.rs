@@ -1,0 +1,582 @@
+//! The Python face of the bus master and the simulated link (`actors/robovie/master.py`,
+//! `link.py` subclass these). One bus cycle is one call: `BusMaster.cycle` runs the sync
+//! write, the sync read, the link and the servos in Rust. Python is called back only for
+//! what Python configured: fault injection hooks, a link written in Python (a real port),
+//! and the event records of detected faults.
+
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
+
+use crate::dynamixel::bus::Reply;
+use crate::dynamixel::link::{Impair, SimLink as RustLink};
+use crate::dynamixel::master::{Detected, Event, Link, Master, MasterError, Report};
+use crate::py_bus::{packet_error, ServoBus};
+
+/// The simulated half-duplex serial link over a `ServoBus` (see link.rs). `bus`: the
+/// `ServoBus`, or an object whose `core` is one and whose `receive(data, t, t_first)` is
+/// called instead of the native bus while that `ServoBus.hooked` is set (fault injection).
+#[pyclass(module = "eica_async._native", subclass)]
+pub struct SimLink {
+    inner: RustLink,
+    core: Py<ServoBus>,
+    bus: Py<PyAny>,
+    /// `impair(data, t, direction) -> bytes | None`, direction "to_bus" or "to_host".
+    impair: Option<Py<PyAny>>,
+}
+
+#[pymethods]
+impl SimLink {
+    #[new]
+    #[pyo3(signature = (bus, baud, *_args, **_kwargs))]
+    fn new(
+        bus: &Bound<'_, PyAny>,
+        baud: i64,
+        _args: &Bound<'_, PyTuple>,
+        _kwargs: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        let baud = u32::try_from(baud)
+            .ok()
+            .filter(|&b| b > 0)
+            .ok_or_else(|| PyValueError::new_err(format!("baud must be > 0, got {baud}")))?;
+        let core: Py<ServoBus> = match bus.cast::<ServoBus>() {
+            Ok(c) => c.clone().unbind(),
+            Err(_) => bus
+                .getattr("core")?
+                .cast::<ServoBus>()
+                .map_err(|_| PyTypeError::new_err("bus.core must be a ServoBus"))?
+                .clone()
+                .unbind(),
+        };
+        Ok(SimLink {
+            inner: RustLink::new(baud),
+            core,
+            bus: bus.clone().unbind(),
+            impair: None,
+        })
+    }
+
+    /// Install (or remove, with None) the link's fault injector.
+    fn set_impair(&mut self, impair: Option<Py<PyAny>>) {
+        self.impair = impair;
+    }
+
+    #[getter]
+    fn baud(&self) -> u32 {
+        self.inner.baud
+    }
+
+    /// When the wire is next free, s.
+    #[getter]
+    fn free_at(&self) -> f64 {
+        self.inner.free_at
+    }
+
+    /// (bytes_to_bus, bytes_to_host, packets_to_bus, packets_to_host, dropped, corrupted,
+    /// flushed_bytes, busy_s).
+    fn stats_tuple(&self) -> (u64, u64, u64, u64, u64, u64, u64, f64) {
+        let s = &self.inner.stats;
+        (
+            s.bytes_to_bus,
+            s.bytes_to_host,
+            s.packets_to_bus,
+            s.packets_to_host,
+            s.dropped,
+            s.corrupted,
+            s.flushed_bytes,
+            s.busy_s,
+        )
+    }
+
+    /// Transfer time of `nbytes` bytes, s.
+    fn transfer_time(&self, nbytes: usize) -> f64 {
+        self.inner.transfer_time(nbytes)
+    }
+
+    /// Transmit `data` from `t` (s); the time its last byte left (s).
+    fn send(&mut self, py: Python<'_>, data: &[u8], t: f64) -> PyResult<f64> {
+        port(py, self)?.send(data, t)
+    }
+
+    /// (bytes arrived by `deadline`, when the last arrived; -1.0: none).
+    fn read_until<'py>(&mut self, py: Python<'py>, deadline: f64) -> (Bound<'py, PyBytes>, f64) {
+        let (data, last) = self.inner.read_until(deadline);
+        (PyBytes::new(py, &data), last)
+    }
+
+    /// Drop what is waiting; how many bytes.
+    fn clear_rx(&mut self) -> usize {
+        self.inner.clear_rx()
+    }
+}
+
+/// The link as the master drives it, over the native bus or the Python hooks.
+struct Port<'a, 'py> {
+    py: Python<'py>,
+    link: &'a mut RustLink,
+    core: &'a Py<ServoBus>,
+    bus: &'a Py<PyAny>,
+    hooked: bool,
+    impair: Option<&'a Py<PyAny>>,
+}
+
+fn port<'a, 'py>(py: Python<'py>, l: &'a mut SimLink) -> PyResult<Port<'a, 'py>> {
+    let hooked = l.core.bind(py).try_borrow()?.hooked;
+    Ok(Port {
+        py,
+        link: &mut l.inner,
+        core: &l.core,
+        bus: &l.bus,
+        hooked,
+        impair: l.impair.as_ref(),
+    })
+}
+
+fn py_replies(got: &Bound<'_, PyAny>) -> PyResult<Vec<Reply>> {
+    let mut out = Vec::new();
+    for r in got.try_iter()? {
+        let r = r?;
+        let (start, data, servo_id, late, packets): (f64, Bound<'_, PyBytes>, u8, bool, u32) =
+            r.extract()?;
+        out.push(Reply {
+            start,
+            data: data.as_bytes().to_vec(),
+            servo_id,
+            packets,
+            late,
+        });
+    }
+    Ok(out)
+}
+
+impl Link for Port<'_, '_> {
+    type Error = PyErr;
+
+    fn send(&mut self, data: &[u8], t: f64) -> PyResult<f64> {
+        let (py, core, bus, hooked) = (self.py, self.core, self.bus, self.hooked);
+        let mut servos = |d: &[u8], t: f64, t_first: f64| -> PyResult<Vec<Reply>> {
+            if hooked {
+                let got = bus
+                    .bind(py)
+                    .call_method1("receive", (PyBytes::new(py, d), t, t_first))?;
+                py_replies(&got)
+            } else {
+                let mut c = core.bind(py).try_borrow_mut()?;
+                Ok(c.inner.receive(d, t, Some(t_first), true))
+            }
+        };
+        match self.impair {
+            None => self.link.send(data, t, &mut servos, None),
+            Some(f) => {
+                let mut imp = |d: &[u8], t: f64, to_bus: bool| -> PyResult<Option<Vec<u8>>> {
+                    let dir = if to_bus { "to_bus" } else { "to_host" };
+                    let got = f.bind(py).call1((PyBytes::new(py, d), t, dir))?;
+                    if got.is_none() {
+                        return Ok(None);
+                    }
+                    Ok(Some(got.cast::<PyBytes>()?.as_bytes().to_vec()))
+                };
+                self.link.send(
+                    data,
+                    t,
+                    &mut servos,
+                    Some(&mut imp as &mut Impair<'_, PyErr>),
+                )
+            }
+        }
+    }
+
+    fn read_until(&mut self, deadline: f64) -> PyResult<(Vec<u8>, f64)> {
+        Ok(self.link.read_until(deadline))
+    }
+
+    fn clear_rx(&mut self) -> PyResult<usize> {
+        Ok(self.link.clear_rx())
+    }
+
+    fn transfer_time(&mut self, nbytes: usize) -> PyResult<f64> {
+        Ok(self.link.transfer_time(nbytes))
+    }
+}
+
+/// Any Python object with the `master.Link` methods (a real port).
+struct PyLink<'a, 'py> {
+    obj: &'a Bound<'py, PyAny>,
+}
+
+impl Link for PyLink<'_, '_> {
+    type Error = PyErr;
+
+    fn send(&mut self, data: &[u8], t: f64) -> PyResult<f64> {
+        let py = self.obj.py();
+        self.obj
+            .call_method1("send", (PyBytes::new(py, data), t))?
+            .extract()
+    }
+
+    fn read_until(&mut self, deadline: f64) -> PyResult<(Vec<u8>, f64)> {
+        let (data, last): (Bound<'_, PyBytes>, f64) = self
+            .obj
+            .call_method1("read_until", (deadline,))?
+            .extract()?;
+        Ok((data.as_bytes().to_vec(), last))
+    }
+
+    fn clear_rx(&mut self) -> PyResult<usize> {
+        self.obj.call_method0("clear_rx")?.extract()
+    }
+
+    fn transfer_time(&mut self, nbytes: usize) -> PyResult<f64> {
+        self.obj.call_method1("transfer_time", (nbytes,))?.extract()
+    }
+}
+
+fn master_err(e: MasterError<PyErr>) -> PyErr {
+    match e {
+        MasterError::Link(e) => e,
+        MasterError::Packet(e) => packet_error(e),
+        MasterError::Value(m) => PyValueError::new_err(m),
+    }
+}
+
+/// One cycle's outcome. The arrays are this report's own: (n,) bool `fresh` (read this
+/// cycle), (n,) int32 `goal_raw`, `present_raw` (counts), `velocity_raw` (0.229 rpm units),
+/// each the last known value; `events`: detected since the previous report.
+#[pyclass(module = "eica_async._native", frozen, get_all)]
+pub struct CycleReport {
+    t_start: f64,
+    t_end: f64,
+    /// The cycle's traffic took longer than one bus cycle.
+    overrun: bool,
+    fresh: Py<PyArray1<bool>>,
+    goal_raw: Py<PyArray1<i32>>,
+    present_raw: Py<PyArray1<i32>>,
+    velocity_raw: Py<PyArray1<i32>>,
+    events: Py<PyTuple>,
+}
+
+#[pymethods]
+impl CycleReport {
+    fn __repr__(&self) -> String {
+        format!(
+            "CycleReport(t_start={}, t_end={}, overrun={}, ...)",
+            self.t_start, self.t_end, self.overrun
+        )
+    }
+}
+
+/// The bus master for servos `ids` (in joint order) on `link`: a `SimLink` (all native), or
+/// any object with `send`, `read_until`, `clear_rx`, `transfer_time`. `make_event(t,
+/// servo_id, kind, detail)` builds the record of a detected fault (kind: a `Detected`
+/// value); times in s.
+#[pyclass(module = "eica_async._native", subclass)]
+pub struct BusMaster {
+    inner: Master,
+    link: Py<PyAny>,
+    sim: Option<Py<SimLink>>,
+    make_event: Option<Py<PyAny>>,
+    hw_out: Option<(u64, Py<PyArray1<i64>>)>,
+}
+
+impl BusMaster {
+    fn run<T>(
+        &mut self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut Master, &mut dyn Link<Error = PyErr>) -> Result<T, MasterError<PyErr>>,
+    ) -> PyResult<T> {
+        let BusMaster {
+            inner, link, sim, ..
+        } = self;
+        match sim {
+            Some(s) => {
+                let mut l = s.bind(py).try_borrow_mut()?;
+                let mut p = port(py, &mut l)?;
+                f(inner, &mut p)
+            }
+            None => f(inner, &mut PyLink { obj: link.bind(py) }),
+        }
+        .map_err(master_err)
+    }
+
+    fn event<'py>(&self, py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyAny>> {
+        let args = (e.t, e.servo_id, e.kind.value(), e.detail.as_str());
+        match &self.make_event {
+            Some(f) => f.bind(py).call1(args),
+            None => Ok(args.into_pyobject(py)?.into_any()),
+        }
+    }
+
+    fn report<'py>(&self, py: Python<'py>, r: Report) -> PyResult<CycleReport> {
+        let events = if r.events.is_empty() {
+            PyTuple::empty(py)
+        } else {
+            let evs = r
+                .events
+                .iter()
+                .map(|e| self.event(py, e))
+                .collect::<PyResult<Vec<_>>>()?;
+            PyTuple::new(py, evs)?
+        };
+        Ok(CycleReport {
+            t_start: r.t_start,
+            t_end: r.t_end,
+            overrun: r.overrun,
+            fresh: PyArray1::from_vec(py, r.fresh).unbind(),
+            goal_raw: PyArray1::from_vec(py, r.goal).unbind(),
+            present_raw: PyArray1::from_vec(py, r.present).unbind(),
+            velocity_raw: PyArray1::from_vec(py, r.velocity).unbind(),
+            events: events.unbind(),
+        })
+    }
+}
+
+/// `values` as (n,) of T, cast as numpy assigns (`out[...] = values`); an int32 or bool
+/// array of the right length is taken as it is.
+fn cast_into<'py, T: numpy::Element + Copy>(
+    values: &Bound<'py, PyAny>,
+    n: usize,
+) -> PyResult<Vec<T>> {
+    if let Ok(a) = values.extract::<PyReadonlyArray1<'py, T>>() {
+        if let Ok(s) = a.as_slice() {
+            if s.len() == n {
+                return Ok(s.to_vec());
+            }
+        }
+    }
+    let out = PyArray1::<T>::zeros(values.py(), n, false);
+    out.as_any().set_item(values.py().Ellipsis(), values)?;
+    Ok(out.readonly().as_array().to_vec())
+}
+
+#[pymethods]
+impl BusMaster {
+    #[new]
+    #[pyo3(signature = (link, ids, cycle_s, timeout_margin_s = 0.0005, return_delay_s = 0.0, make_event = None))]
+    fn new(
+        py: Python<'_>,
+        link: &Bound<'_, PyAny>,
+        ids: Vec<u8>,
+        cycle_s: f64,
+        timeout_margin_s: f64,
+        return_delay_s: f64,
+        make_event: Option<Py<PyAny>>,
+    ) -> PyResult<Self> {
+        let sim = link.cast::<SimLink>().ok().map(|s| s.clone().unbind());
+        let build = |l: &mut dyn Link<Error = PyErr>| {
+            Master::new(l, &ids, cycle_s, timeout_margin_s, return_delay_s)
+        };
+        let inner = match &sim {
+            Some(s) => {
+                let mut l = s.bind(py).try_borrow_mut()?;
+                build(&mut port(py, &mut l)?)
+            }
+            None => build(&mut PyLink { obj: link }),
+        }
+        .map_err(master_err)?;
+        Ok(BusMaster {
+            inner,
+            link: link.clone().unbind(),
+            sim,
+            make_event,
+            hw_out: None,
+        })
+    }
+
+    #[getter]
+    fn link(&self, py: Python<'_>) -> Py<PyAny> {
+        self.link.clone_ref(py)
+    }
+
+    #[getter]
+    fn ids<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        PyTuple::new(py, &self.inner.ids)
+    }
+
+    /// The bus cycle, s.
+    #[getter]
+    fn cycle_s(&self) -> f64 {
+        self.inner.cycle_s
+    }
+
+    /// The time the last transaction ended, s.
+    #[getter]
+    fn get_t(&self) -> f64 {
+        self.inner.t
+    }
+
+    #[setter]
+    fn set_t(&mut self, t: f64) {
+        self.inner.t = t;
+    }
+
+    /// (n,) bool: no goal writes (a hardware error, until a reboot succeeds).
+    #[getter]
+    fn blocked<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_slice(py, &self.inner.blocked)
+    }
+
+    /// Sync write `goals_raw` (where `mask`) then sync read the state, from `now` (s).
+    #[pyo3(signature = (now, goals_raw = None, mask = None))]
+    fn cycle(
+        &mut self,
+        py: Python<'_>,
+        now: f64,
+        goals_raw: Option<&Bound<'_, PyAny>>,
+        mask: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<CycleReport> {
+        let n = self.inner.ids.len();
+        let goals = goals_raw.map(|g| cast_into::<i32>(g, n)).transpose()?;
+        let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
+        let r = self.run(py, |m, l| {
+            m.cycle(l, now, goals.as_deref(), mask.as_deref())
+        })?;
+        self.report(py, r)
+    }
+
+    /// Sync write Goal Position (`goals_raw`, cast into int32 as numpy casts) to the masked
+    /// servos that are not blocked, from `now` (s).
+    fn write_goals(
+        &mut self,
+        py: Python<'_>,
+        goals_raw: &Bound<'_, PyAny>,
+        mask: Option<&Bound<'_, PyAny>>,
+        now: f64,
+    ) -> PyResult<()> {
+        let n = self.inner.ids.len();
+        let goals = cast_into::<i32>(goals_raw, n)?;
+        let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
+        self.run(py, |m, l| m.write_goals(l, &goals, mask.as_deref(), now))
+    }
+
+    /// Sync read every servo's state; detect and report faults (same cycle).
+    #[pyo3(signature = (now, t_start = None))]
+    fn read_state(
+        &mut self,
+        py: Python<'_>,
+        now: f64,
+        t_start: Option<f64>,
+    ) -> PyResult<CycleReport> {
+        let r = self.run(py, |m, l| m.read_state(l, now, t_start))?;
+        self.report(py, r)
+    }
+
+    /// Model number of servo `sid`, or None if it did not answer.
+    fn ping(&mut self, py: Python<'_>, sid: u8, now: f64) -> PyResult<Option<u16>> {
+        self.run(py, |m, l| m.ping(l, sid, now))
+    }
+
+    /// `length` bytes from `address` of servo `sid`, or None (no valid answer).
+    fn read<'py>(
+        &mut self,
+        py: Python<'py>,
+        sid: u8,
+        address: u16,
+        length: u16,
+        now: f64,
+    ) -> PyResult<Option<Bound<'py, PyBytes>>> {
+        let got = self.run(py, |m, l| m.read(l, sid, address, length, now))?;
+        Ok(got.map(|d| PyBytes::new(py, &d)))
+    }
+
+    /// Write `data` at `address` of servo `sid`; whether it answered without error.
+    fn write(
+        &mut self,
+        py: Python<'_>,
+        sid: u8,
+        address: u16,
+        data: &[u8],
+        now: f64,
+    ) -> PyResult<bool> {
+        self.run(py, |m, l| m.write(l, sid, address, data, now))
+    }
+
+    /// Reboot servo `sid`; on success its hardware error is cleared and writes unblocked.
+    fn reboot(&mut self, py: Python<'_>, sid: u8, now: f64) -> PyResult<bool> {
+        if !self.inner.ids.contains(&sid) {
+            return Err(PyKeyError::new_err(sid));
+        }
+        self.run(py, |m, l| m.reboot(l, sid, now))
+    }
+
+    /// `items`: (servo id, `length` bytes) per servo.
+    fn sync_write(
+        &mut self,
+        py: Python<'_>,
+        address: u16,
+        length: u16,
+        items: Vec<(u8, Vec<u8>)>,
+        now: f64,
+    ) -> PyResult<()> {
+        self.run(py, |m, l| m.sync_write(l, address, length, &items, now))
+    }
+
+    /// {servo id: data} of each servo that answered validly (the others are events).
+    fn sync_read<'py>(
+        &mut self,
+        py: Python<'py>,
+        address: u16,
+        length: u16,
+        ids: Vec<u8>,
+        now: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let got = self.run(py, |m, l| m.sync_read(l, address, length, &ids, now))?;
+        let out = PyDict::new(py);
+        for (sid, data) in got {
+            out.set_item(sid, PyBytes::new(py, &data))?;
+        }
+        Ok(out)
+    }
+
+    /// (n,) int64 latched Hardware Error Status per servo (-1: alert seen, bits unreadable).
+    /// Read-only; the same array until an error is latched or cleared.
+    fn hardware_errors<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let version = self.inner.hw_version;
+        if let Some((v, a)) = &self.hw_out {
+            if *v == version {
+                return Ok(a.bind(py).clone());
+            }
+        }
+        let a = PyArray1::from_slice(py, &self.inner.hw);
+        let kw = PyDict::new(py);
+        kw.set_item("write", false)?;
+        a.call_method("setflags", (), Some(&kw))?;
+        self.hw_out = Some((version, a.clone().unbind()));
+        Ok(a)
+    }
+
+    /// Per servo: (servo id, responding, hardware error, temperature °C or None, writes
+    /// blocked, ok reads, fault counts by `Detected` value, last event or None).
+    fn health_rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let m = &self.inner;
+        let out = PyList::empty(py);
+        for i in 0..m.ids.len() {
+            let faults = PyDict::new(py);
+            for k in Detected::ALL {
+                faults.set_item(k.value(), m.faults[i][k as usize])?;
+            }
+            let last = match &m.last[i] {
+                Some(e) => Some(self.event(py, e)?),
+                None => None,
+            };
+            out.append((
+                m.ids[i],
+                m.responding[i],
+                m.hw[i],
+                m.temperature[i],
+                m.blocked[i],
+                m.reads - m.missed[i],
+                faults,
+                last,
+            ))?;
+        }
+        Ok(out)
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<SimLink>()?;
+    m.add_class::<BusMaster>()?;
+    m.add_class::<CycleReport>()?;
+    Ok(())
+}
