@@ -210,6 +210,37 @@ class BusMaster:
         """Per servo (id, responding, hardware error, temperature °C or None, writes blocked,
         ok reads, fault counts by kind, last event or None)."""
 
+# -- the Robovie II head kinematics (native/src/py_kinematics.rs) -------------------------
+
+class HeadKinematics:
+    """Forward and inverse head kinematics: ``neck_base`` (world, m), ``eye_offset`` (head
+    frame, m), ``lo``/``hi`` [yaw, pitch, roll] limits (rad). Array arguments are any
+    array-like (..., 3), cast to float64; another last axis is a ``ValueError``."""
+
+    def __new__(cls, neck_base: Sequence[float], eye_offset: Sequence[float],
+                lo: Sequence[float], hi: Sequence[float]) -> Self: ...
+    @property
+    def lo(self) -> npt.NDArray[np.float64]:
+        """(3,) lower limits, rad."""
+    @property
+    def hi(self) -> npt.NDArray[np.float64]:
+        """(3,) upper limits, rad."""
+    def rotation(self, neck: npt.ArrayLike, /) -> npt.NDArray[np.float64]:
+        """(..., 3, 3) head rotations from (..., 3) [yaw, pitch, roll] rad."""
+    def pose(self, neck: npt.ArrayLike, /) -> tuple[npt.NDArray[np.float64],
+                                                   npt.NDArray[np.float64]]:
+        """(head position (..., 3) m, rotation (..., 3, 3)), world frame."""
+    def line_of_sight(self, neck: npt.ArrayLike, /) -> npt.NDArray[np.float64]:
+        """(..., 3) unit forward vectors, world frame."""
+    def pose_of(self, yaw: float, pitch: float, roll: float, /) -> tuple[
+            tuple[float, float, float], tuple[float, float, float]]:
+        """One pose: (head position m, line of sight), plain floats."""
+    def neck_angles_for_point(self, x: float, y: float, z: float, /
+                              ) -> tuple[float, float, float]:
+        """(yaw, pitch, roll) rad looking at world point (x, y, z) m, clamped, roll 0."""
+    def neck_angles_for_target(self, point: npt.ArrayLike, /) -> npt.NDArray[np.float64]:
+        """(..., 3) neck angles rad looking at world points (..., 3) m, clamped, roll 0."""
+
 # --- the gaze controller (native/src/py_gaze.rs) ---
 
 _F64 = npt.NDArray[np.float64]

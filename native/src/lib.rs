@@ -8,6 +8,7 @@
 pub mod crc16;
 pub mod dynamixel;
 pub mod head;
+pub mod kinematics;
 
 #[cfg(feature = "python")]
 mod py;
@@ -15,5 +16,7 @@ mod py;
 mod py_bus;
 #[cfg(feature = "python")]
 mod py_gaze;
+#[cfg(feature = "python")]
+mod py_kinematics;
 #[cfg(feature = "python")]
 mod py_master;

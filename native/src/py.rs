@@ -21,6 +21,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(crc16_of, m)?)?;
     crate::py_bus::register(m)?;
     crate::py_master::register(m)?;
+    crate::py_kinematics::register(m)?;
     crate::py_gaze::register(m)?;
     Ok(())
 }
