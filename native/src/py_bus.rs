@@ -32,6 +32,17 @@ pub(crate) fn packet_error(e: RustPacketError) -> PyErr {
     PacketError::new_err((kind_name(e.kind), e.message, e.servo_id))
 }
 
+/// `value` if it is a positive finite number, else a ValueError naming `what`.
+fn positive(value: f64, what: &str) -> PyResult<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what} must be a positive number, got {value}"
+        )))
+    }
+}
+
 fn byte(value: i64, what: &str) -> PyResult<u8> {
     u8::try_from(value).map_err(|_| PyValueError::new_err(format!("{what} {value} out of range")))
 }
@@ -227,11 +238,7 @@ impl ServoBus {
     /// initial raw, Return Delay Time); `cycle_s`: the bus step, s.
     #[new]
     fn new(specs: Vec<Spec>, cycle_s: f64) -> PyResult<Self> {
-        if !(cycle_s.is_finite() && cycle_s > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "cycle_s must be a positive number, got {cycle_s}"
-            )));
-        }
+        positive(cycle_s, "cycle_s")?;
         let mut out = Vec::with_capacity(specs.len());
         for (
             servo_id,
@@ -244,11 +251,7 @@ impl ServoBus {
             return_delay,
         ) in specs
         {
-            if !(tau_s.is_finite() && tau_s > 0.0) {
-                return Err(PyValueError::new_err(format!(
-                    "servo {servo_id}: tau must be > 0, got {tau_s}"
-                )));
-            }
+            positive(tau_s, &format!("servo {servo_id}: tau"))?;
             out.push(ServoSpec {
                 servo_id,
                 model_number,
@@ -300,12 +303,7 @@ impl ServoBus {
     /// `n` steps of `dt` s outside the bus clock (the Realtime Tick is left alone).
     #[pyo3(signature = (dt, n = 1))]
     fn step_by(&mut self, dt: f64, n: u64) -> PyResult<()> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "dt must be a positive number, got {dt}"
-            )));
-        }
-        self.inner.step_by(dt, n);
+        self.inner.step_by(positive(dt, "dt")?, n);
         Ok(())
     }
 
@@ -317,12 +315,7 @@ impl ServoBus {
 
     #[setter]
     fn set_cycle_s(&mut self, cycle_s: f64) -> PyResult<()> {
-        if !(cycle_s.is_finite() && cycle_s > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "cycle_s must be a positive number, got {cycle_s}"
-            )));
-        }
-        self.inner.cycle_s = cycle_s;
+        self.inner.cycle_s = positive(cycle_s, "cycle_s")?;
         Ok(())
     }
 

@@ -322,10 +322,11 @@ impl BusMaster {
             t_start: r.t_start,
             t_end: r.t_end,
             overrun: r.overrun,
-            fresh: PyArray1::from_vec(py, r.fresh).unbind(),
-            goal_raw: PyArray1::from_vec(py, r.goal).unbind(),
-            present_raw: PyArray1::from_vec(py, r.present).unbind(),
-            velocity_raw: PyArray1::from_vec(py, r.velocity).unbind(),
+            // copies into NumPy's own memory: no container object per array
+            fresh: PyArray1::from_slice(py, &r.fresh).unbind(),
+            goal_raw: PyArray1::from_slice(py, &r.goal).unbind(),
+            present_raw: PyArray1::from_slice(py, &r.present).unbind(),
+            velocity_raw: PyArray1::from_slice(py, &r.velocity).unbind(),
             events: events.unbind(),
         })
     }

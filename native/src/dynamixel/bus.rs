@@ -193,7 +193,10 @@ impl Bus {
         if merge && packets.len() > 1 && same {
             let first = &packets[0];
             let (start, servo_id, k) = (first.start, first.servo_id, packets.len() as u32);
-            let data = packets.into_iter().flat_map(|r| r.data).collect();
+            let mut data = Vec::with_capacity(packets.iter().map(|r| r.data.len()).sum());
+            for r in &packets {
+                data.extend_from_slice(&r.data);
+            }
             out.push(Reply {
                 start,
                 data,
@@ -570,18 +573,7 @@ mod tests {
     use proptest::prelude::*;
 
     fn bus() -> Bus {
-        let specs: Vec<ServoSpec> = (1..=3)
-            .map(|i| ServoSpec {
-                servo_id: i,
-                model_number: XM430_W350,
-                tau_s: 0.02,
-                velocity_limit: 196,
-                min_raw: 1024,
-                max_raw: 3072,
-                initial_raw: 2048,
-                return_delay: 0,
-            })
-            .collect();
+        let specs: Vec<ServoSpec> = (1..=3).map(|i| ServoSpec::test(i, 1024, 3072)).collect();
         Bus::new(&specs, 0.005)
     }
 
@@ -641,18 +633,7 @@ mod timing {
     #[test]
     #[ignore]
     fn cycle_cost() {
-        let specs: Vec<ServoSpec> = (1..=11)
-            .map(|i| ServoSpec {
-                servo_id: i,
-                model_number: XM430_W350,
-                tau_s: 0.02,
-                velocity_limit: 196,
-                min_raw: 0,
-                max_raw: 4095,
-                initial_raw: 2048,
-                return_delay: 0,
-            })
-            .collect();
+        let specs: Vec<ServoSpec> = (1..=11).map(|i| ServoSpec::test(i, 0, 4095)).collect();
         let mut b = Bus::new(&specs, 0.005);
         let ids: Vec<u8> = (1..=11).collect();
         let mut sr = vec![116, 0, 20, 0];

@@ -8,7 +8,10 @@
 
 use std::borrow::Cow;
 
-use super::bus::Reply;
+use std::convert::Infallible;
+
+use super::bus::{Bus, Reply};
+use super::master::Link;
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LinkStats {
@@ -194,10 +197,38 @@ impl SimLink {
     }
 }
 
+/// A `SimLink` over a native `Bus`, fault-free: the master's link with no Python at all.
+pub struct SimPort<'a> {
+    pub link: &'a mut SimLink,
+    pub bus: &'a mut Bus,
+}
+
+impl Link for SimPort<'_> {
+    type Error = Infallible;
+
+    fn send(&mut self, data: &[u8], t: f64) -> Result<f64, Infallible> {
+        let bus = &mut *self.bus;
+        let mut servos =
+            |d: &[u8], t: f64, t_first: f64| Ok(bus.receive(d, t, Some(t_first), true));
+        self.link.send(data, t, &mut servos, None)
+    }
+
+    fn read_until(&mut self, deadline: f64) -> Result<(Vec<u8>, f64), Infallible> {
+        Ok(self.link.read_until(deadline))
+    }
+
+    fn clear_rx(&mut self) -> Result<usize, Infallible> {
+        Ok(self.link.clear_rx())
+    }
+
+    fn transfer_time(&mut self, nbytes: usize) -> Result<f64, Infallible> {
+        Ok(self.link.transfer_time(nbytes))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::convert::Infallible;
 
     fn echo(replies: Vec<Reply>) -> impl FnMut(&[u8], f64, f64) -> Result<Vec<Reply>, Infallible> {
         move |_, _, _| Ok(replies.clone())

@@ -181,6 +181,13 @@ impl<E> From<PacketError> for MasterError<E> {
 
 type Res<T, E> = Result<T, MasterError<E>>;
 
+/// The (address, length) parameters of a read.
+fn addr_len(address: u16, length: u16) -> Vec<u8> {
+    let mut params = address.to_le_bytes().to_vec();
+    params.extend_from_slice(&length.to_le_bytes());
+    params
+}
+
 fn at_i32(b: &[u8], at: usize) -> i32 {
     let mut w = [0u8; 4];
     w.copy_from_slice(&b[at..at + 4]);
@@ -233,9 +240,7 @@ impl Master {
             )));
         }
         let n = ids.len();
-        let mut params = vec![0u8; 4];
-        params[..2].copy_from_slice(&STATE_ADDR.to_le_bytes());
-        params[2..].copy_from_slice(&(STATE_LEN as u16).to_le_bytes());
+        let mut params = addr_len(STATE_ADDR, STATE_LEN as u16);
         params.extend_from_slice(ids);
         let sync_read_all = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &params)?;
         let mut m = Master {
@@ -318,9 +323,7 @@ impl Master {
         }
         let t0 = if now > self.t { now } else { self.t };
         link.clear_rx().map_err(MasterError::Link)?;
-        let mut params = Vec::with_capacity(4 + 5 * n);
-        params.extend_from_slice(&STATE_ADDR.to_le_bytes());
-        params.extend_from_slice(&4u16.to_le_bytes());
+        let mut params = addr_len(STATE_ADDR, 4);
         for i in (0..n).filter(|&i| ok[i]) {
             params.push(self.ids[i]);
             params.extend_from_slice(&goals[i].to_le_bytes());
@@ -545,8 +548,7 @@ impl Master {
         length: u16,
         now: f64,
     ) -> Res<Option<Vec<u8>>, L::Error> {
-        let mut params = address.to_le_bytes().to_vec();
-        params.extend_from_slice(&length.to_le_bytes());
+        let params = addr_len(address, length);
         let tx = p::encode(sid, inst::READ, &params)?;
         let st = self.transact(link, &tx, sid, usize::from(length), now)?;
         Ok(st
@@ -599,8 +601,7 @@ impl Master {
         items: &[(u8, Vec<u8>)],
         now: f64,
     ) -> Res<(), L::Error> {
-        let mut params = address.to_le_bytes().to_vec();
-        params.extend_from_slice(&length.to_le_bytes());
+        let mut params = addr_len(address, length);
         for (sid, data) in items {
             if data.len() != usize::from(length) {
                 return Err(MasterError::Packet(PacketError {
@@ -632,8 +633,7 @@ impl Master {
         ids: &[u8],
         now: f64,
     ) -> Res<Vec<(u8, Vec<u8>)>, L::Error> {
-        let mut params = address.to_le_bytes().to_vec();
-        params.extend_from_slice(&length.to_le_bytes());
+        let mut params = addr_len(address, length);
         params.extend_from_slice(ids);
         let tx = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &params)?;
         let t0 = if self.t > now { self.t } else { now };
@@ -675,8 +675,40 @@ impl Master {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamixel::bus::Bus;
+    use crate::dynamixel::link::{SimLink, SimPort};
     use crate::dynamixel::protocol::encode_status;
+    use crate::dynamixel::servo::ServoSpec;
     use proptest::prelude::*;
+
+    #[test]
+    fn a_cycle_writes_reads_back_and_sees_a_hardware_error() {
+        let specs: Vec<ServoSpec> = (1..=3).map(|i| ServoSpec::test(i, 1024, 3072)).collect();
+        let mut bus = Bus::new(&specs, 0.005);
+        let mut link = SimLink::new(1_000_000);
+        let mut port = SimPort {
+            link: &mut link,
+            bus: &mut bus,
+        };
+        let mut m = Master::new(&mut port, &[1, 2, 3], 0.005, 0.0005, 0.0).unwrap();
+        let r = m
+            .cycle(&mut port, 0.0, Some(&[2000, 2100, 2200]), None)
+            .unwrap();
+        assert_eq!(r.fresh, [true; 3]);
+        assert_eq!(r.goal, [2000, 2100, 2200]);
+        assert!(r.events.is_empty() && !r.overrun);
+        port.bus.servos[1].raise_hw_error(0x20);
+        let r = m
+            .cycle(&mut port, 0.005, Some(&[2000, 2100, 2200]), None)
+            .unwrap();
+        assert_eq!(r.events.len(), 1);
+        assert_eq!(r.events[0].kind, Detected::HardwareError);
+        assert!(r.events[0].detail.starts_with("overload, "));
+        assert_eq!((m.blocked[1], m.hw[1]), (true, 0x20));
+        assert!(m.reboot(&mut port, 2, 0.01).unwrap());
+        assert!(!m.blocked[1]);
+        assert_eq!(m.ping(&mut port, 4, 0.02).unwrap(), None);
+    }
 
     #[test]
     fn sorts_answers_errors_and_silence() {

@@ -129,9 +129,27 @@ pub fn unstuff(region: &[u8]) -> Result<Vec<u8>, PacketError> {
     Ok(out)
 }
 
-fn frame(servo_id: u8, region: &[u8]) -> Result<Vec<u8>, PacketError> {
-    let region = stuff(region);
-    let length = region.len() + 2;
+/// A packet from `servo_id` whose INST+PARAM region is `parts`, concatenated: stuffed as
+/// it is written (a matcher of FF FF FD over the raw bytes: the pattern cannot overlap
+/// itself, so this is the left-to-right rule of `stuff`), then LEN and the CRC.
+fn frame(servo_id: u8, parts: &[&[u8]]) -> Result<Vec<u8>, PacketError> {
+    let raw: usize = parts.iter().map(|p| p.len()).sum();
+    let mut out = Vec::with_capacity(9 + raw + raw / 3);
+    out.extend_from_slice(&HEADER);
+    out.extend_from_slice(&[servo_id, 0, 0]);
+    let mut matched = 0; // how much of FF FF FD the last raw bytes are
+    for &b in parts.iter().flat_map(|p| p.iter()) {
+        out.push(b);
+        matched = match (matched, b) {
+            (2, 0xFD) => {
+                out.push(0xFD);
+                0
+            }
+            (_, 0xFF) => (matched + 1).min(2),
+            _ => 0,
+        };
+    }
+    let length = out.len() - 7 + 2;
     if length > MAX_LENGTH {
         return Err(PacketError {
             kind: ErrorKind::Invalid,
@@ -139,11 +157,7 @@ fn frame(servo_id: u8, region: &[u8]) -> Result<Vec<u8>, PacketError> {
             servo_id: Some(servo_id),
         });
     }
-    let mut out = Vec::with_capacity(7 + length);
-    out.extend_from_slice(&HEADER);
-    out.push(servo_id);
-    out.extend_from_slice(&(length as u16).to_le_bytes());
-    out.extend_from_slice(&region);
+    out[5..7].copy_from_slice(&(length as u16).to_le_bytes());
     let crc = crc16::checksum(&out);
     out.extend_from_slice(&crc.to_le_bytes());
     Ok(out)
@@ -158,19 +172,12 @@ pub fn encode(servo_id: u8, instruction: u8, params: &[u8]) -> Result<Vec<u8>, P
             servo_id: Some(servo_id),
         });
     }
-    let mut region = Vec::with_capacity(1 + params.len());
-    region.push(instruction);
-    region.extend_from_slice(params);
-    frame(servo_id, &region)
+    frame(servo_id, &[&[instruction], params])
 }
 
 /// A status packet from `servo_id` with ERROR byte `error`.
 pub fn encode_status(servo_id: u8, error: u8, params: &[u8]) -> Result<Vec<u8>, PacketError> {
-    let mut region = Vec::with_capacity(2 + params.len());
-    region.push(STATUS);
-    region.push(error);
-    region.extend_from_slice(params);
-    frame(servo_id, &region)
+    frame(servo_id, &[&[STATUS, error], params])
 }
 
 /// Decode exactly one whole packet.
@@ -215,10 +222,15 @@ fn decode_framed(packet: &[u8], sid: u8, length: usize) -> Result<Packet, Packet
             servo_id: Some(sid),
         });
     }
-    let region = unstuff(&body[7..]).map_err(|mut e| {
-        e.servo_id = Some(sid);
-        e
-    })?;
+    // most packets hold no FF FF FD: their region is read in place
+    let region: std::borrow::Cow<'_, [u8]> = if find3(&body[7..], 0).is_none() {
+        std::borrow::Cow::Borrowed(&body[7..])
+    } else {
+        std::borrow::Cow::Owned(unstuff(&body[7..]).map_err(|mut e| {
+            e.servo_id = Some(sid);
+            e
+        })?)
+    };
     let Some((&instruction, rest)) = region.split_first() else {
         return Err(PacketError::framing(
             "packet without an instruction",

@@ -55,6 +55,24 @@ pub struct ServoSpec {
     pub return_delay: u8,
 }
 
+impl ServoSpec {
+    /// The servo the Rust tests use: an XM430-W350 at 2048 counts with limits `min_raw`,
+    /// `max_raw`, a 20 ms lag, Velocity Limit 196, no return delay.
+    #[cfg(test)]
+    pub fn test(servo_id: u8, min_raw: i64, max_raw: i64) -> Self {
+        ServoSpec {
+            servo_id,
+            model_number: crate::dynamixel::table::XM430_W350,
+            tau_s: 0.02,
+            velocity_limit: 196,
+            min_raw,
+            max_raw,
+            initial_raw: 2048,
+            return_delay: 0,
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Servo {
     layout: Arc<Layout>,
@@ -585,17 +603,10 @@ mod tests {
     use crate::dynamixel::table::{Layout, XM430_W350};
 
     fn servo() -> Servo {
-        let spec = ServoSpec {
-            servo_id: 1,
-            model_number: XM430_W350,
-            tau_s: 0.02,
-            velocity_limit: 196,
-            min_raw: 1024,
-            max_raw: 3072,
-            initial_raw: 2048,
-            return_delay: 0,
-        };
-        Servo::new(&spec, Arc::new(Layout::new(XM430_W350)))
+        Servo::new(
+            &ServoSpec::test(1, 1024, 3072),
+            Arc::new(Layout::new(XM430_W350)),
+        )
     }
 
     #[test]

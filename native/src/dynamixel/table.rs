@@ -65,6 +65,7 @@ const fn reg(
     }
 }
 
+/// A signed register (`reg` otherwise).
 const fn sreg(
     addr: u16,
     size: u8,
@@ -74,13 +75,8 @@ const fn sreg(
     range: Range,
 ) -> Reg {
     Reg {
-        addr,
-        size,
-        name,
-        access,
         signed: true,
-        init,
-        range,
+        ..reg(addr, size, name, access, init, range)
     }
 }
 
