@@ -237,6 +237,7 @@ fn master_err(e: MasterError<PyErr>) -> PyErr {
         MasterError::Link(e) => e,
         MasterError::Packet(e) => packet_error(e),
         MasterError::Value(m) => PyValueError::new_err(m),
+        MasterError::UnknownServo(sid) => PyKeyError::new_err(sid),
     }
 }
 
@@ -494,9 +495,6 @@ impl BusMaster {
 
     /// Reboot servo `sid`; on success its hardware error is cleared and writes unblocked.
     fn reboot(&mut self, py: Python<'_>, sid: u8, now: f64) -> PyResult<bool> {
-        if !self.inner.ids.contains(&sid) {
-            return Err(PyKeyError::new_err(sid));
-        }
         self.run(py, |m, l| m.reboot(l, sid, now))
     }
 

@@ -191,6 +191,7 @@ def test_sync_read_write_and_single_transactions_match_the_oracle() -> None:
         got = m.sync_read(int(Addr.LED), 1, [1, 2, 3, 40], m.t)
         wrote = m.write(1, int(Addr.MAX_POSITION_LIMIT), b"\x00\x10\x00\x00", m.t)
         read = m.read(40, int(Addr.ID), 1, m.t)
-        outs.append((got, wrote, read, m.t, _events(m.read_state(m.t).events)))
+        rebooted = m.reboot(40, m.t)  # not on the bus: no answer, False (no KeyError)
+        outs.append((got, wrote, read, rebooted, m.t, _events(m.read_state(m.t).events)))
     assert outs[0] == outs[1]
-    assert not math.isnan(outs[0][3])
+    assert outs[0][3] is False and not math.isnan(outs[0][4])

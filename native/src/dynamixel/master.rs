@@ -171,6 +171,8 @@ pub enum MasterError<E> {
     Packet(PacketError),
     /// Argument errors: a message.
     Value(String),
+    /// A servo that is not on this master (after its reboot succeeded).
+    UnknownServo(u8),
 }
 
 impl<E> From<PacketError> for MasterError<E> {
@@ -583,9 +585,7 @@ impl Master {
         if st.is_none_or(|st| st.error & 0x7F != 0) {
             return Ok(false);
         }
-        let i = self
-            .position(sid)
-            .ok_or_else(|| MasterError::Value(format!("servo {sid} is not on this master")))?;
+        let i = self.position(sid).ok_or(MasterError::UnknownServo(sid))?;
         self.blocked[i] = false;
         self.hw[i] = 0;
         self.hw_version += 1;
