@@ -28,8 +28,19 @@ fn kind_name(k: ErrorKind) -> &'static str {
     }
 }
 
-fn to_py_err(e: RustPacketError) -> PyErr {
+pub(crate) fn packet_error(e: RustPacketError) -> PyErr {
     PacketError::new_err((kind_name(e.kind), e.message, e.servo_id))
+}
+
+/// `value` if it is a positive finite number, else a ValueError naming `what`.
+fn positive(value: f64, what: &str) -> PyResult<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{what} must be a positive number, got {value}"
+        )))
+    }
 }
 
 fn byte(value: i64, what: &str) -> PyResult<u8> {
@@ -55,7 +66,7 @@ fn encode_packet<'py>(
                 py.None(),
             ))
         })?;
-    let pkt = p::encode(sid, byte(instruction, "instruction")?, params).map_err(to_py_err)?;
+    let pkt = p::encode(sid, byte(instruction, "instruction")?, params).map_err(packet_error)?;
     Ok(PyBytes::new(py, &pkt))
 }
 
@@ -72,7 +83,7 @@ fn encode_status_packet<'py>(
         byte(error, "error byte")?,
         params,
     )
-    .map_err(to_py_err)?;
+    .map_err(packet_error)?;
     Ok(PyBytes::new(py, &pkt))
 }
 
@@ -83,7 +94,7 @@ fn decode_packet<'py>(
     py: Python<'py>,
     packet: &[u8],
 ) -> PyResult<(u8, u8, Bound<'py, PyBytes>, u8)> {
-    let pkt = p::decode(packet).map_err(to_py_err)?;
+    let pkt = p::decode(packet).map_err(packet_error)?;
     Ok((
         pkt.servo_id,
         pkt.instruction,
@@ -101,7 +112,7 @@ fn stuff<'py>(py: Python<'py>, region: &[u8]) -> Bound<'py, PyBytes> {
 /// The inverse of `stuff`; PacketError('framing', ...) for a lone FF FF FD.
 #[pyfunction]
 fn unstuff<'py>(py: Python<'py>, region: &[u8]) -> PyResult<Bound<'py, PyBytes>> {
-    Ok(PyBytes::new(py, &p::unstuff(region).map_err(to_py_err)?))
+    Ok(PyBytes::new(py, &p::unstuff(region).map_err(packet_error)?))
 }
 
 fn items<'py>(py: Python<'py>, items: Vec<Item>) -> PyResult<Bound<'py, PyList>> {
@@ -190,8 +201,12 @@ impl PacketParser {
 
 /// Simulated X-series servos on one bus (see native/src/dynamixel/bus.rs).
 #[pyclass(module = "eica_async._native")]
-struct ServoBus {
-    inner: Bus,
+pub struct ServoBus {
+    pub(crate) inner: Bus,
+    /// True: a `SimLink` hands this bus's packets to the Python bus object's `receive`
+    /// (fault injection, or a tap) instead of to the native servos directly.
+    #[pyo3(get, set)]
+    pub(crate) hooked: bool,
 }
 
 type Spec = (u8, u16, f64, i64, i64, i64, i64, u8);
@@ -223,11 +238,7 @@ impl ServoBus {
     /// initial raw, Return Delay Time); `cycle_s`: the bus step, s.
     #[new]
     fn new(specs: Vec<Spec>, cycle_s: f64) -> PyResult<Self> {
-        if !(cycle_s.is_finite() && cycle_s > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "cycle_s must be a positive number, got {cycle_s}"
-            )));
-        }
+        positive(cycle_s, "cycle_s")?;
         let mut out = Vec::with_capacity(specs.len());
         for (
             servo_id,
@@ -240,11 +251,7 @@ impl ServoBus {
             return_delay,
         ) in specs
         {
-            if !(tau_s.is_finite() && tau_s > 0.0) {
-                return Err(PyValueError::new_err(format!(
-                    "servo {servo_id}: tau must be > 0, got {tau_s}"
-                )));
-            }
+            positive(tau_s, &format!("servo {servo_id}: tau"))?;
             out.push(ServoSpec {
                 servo_id,
                 model_number,
@@ -258,6 +265,7 @@ impl ServoBus {
         }
         Ok(ServoBus {
             inner: Bus::new(&out, cycle_s),
+            hooked: false,
         })
     }
 
@@ -295,12 +303,7 @@ impl ServoBus {
     /// `n` steps of `dt` s outside the bus clock (the Realtime Tick is left alone).
     #[pyo3(signature = (dt, n = 1))]
     fn step_by(&mut self, dt: f64, n: u64) -> PyResult<()> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "dt must be a positive number, got {dt}"
-            )));
-        }
-        self.inner.step_by(dt, n);
+        self.inner.step_by(positive(dt, "dt")?, n);
         Ok(())
     }
 
@@ -312,12 +315,7 @@ impl ServoBus {
 
     #[setter]
     fn set_cycle_s(&mut self, cycle_s: f64) -> PyResult<()> {
-        if !(cycle_s.is_finite() && cycle_s > 0.0) {
-            return Err(PyValueError::new_err(format!(
-                "cycle_s must be a positive number, got {cycle_s}"
-            )));
-        }
-        self.inner.cycle_s = cycle_s;
+        self.inner.cycle_s = positive(cycle_s, "cycle_s")?;
         Ok(())
     }
 
