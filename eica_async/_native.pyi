@@ -105,23 +105,94 @@ class ServoBus:
 
 _F64 = npt.NDArray[np.float64]
 
-class HeadFit:
-    """A head's marker layout (N, 3) float64, m in the head frame, and how it is fitted:
-    one frame's Kabsch fit, with the leave-one-out refit of an outlying marker, per call."""
-
-    def __init__(self, layout: _F64, *, min_markers: int, min_spread: float,
-                 reject_outlier: bool, outlier_threshold: float) -> None: ...
-    @property
-    def markers(self) -> int:
-        """How many markers the layout has (N)."""
-    def fit(self, observed: _F64, valid: npt.NDArray[np.bool_] | None = None
-            ) -> tuple[tuple[_F64, _F64, _F64] | None, float, int, int]:
-        """Fit one frame ``observed`` (N, 3) float64, m, with ``valid`` (N,) bool; markers with
-        a non-finite coordinate count as missing. Returns ``(pose, rms, n_used, rejected)``:
-        pose ``(position (3,), rotation (3, 3), cross-covariance (3, 3))`` or None, rms the RMS
-        residual in m (NaN without a pose), rejected the dropped outlier's index or -1.
-        ``ValueError`` for another shape."""
-
 def polar_rotation(cross: _F64, /) -> _F64:
     """The proper rotation (3, 3) R minimising sum |R p_i - q_i|^2 for the cross-covariance
     ``cross`` (3, 3) = sum p_i q_i^T (Kabsch); all NaN when ``cross`` is not finite."""
+
+_Vec3 = tuple[float, float, float]
+
+class HeadStream:
+    """Human-Head's marker path (native/src/humanhead.rs): the head's layout (N, 3) float64,
+    m in the head frame, and its Kabsch fit with the leave-one-out refit of an outlier (a
+    fit whose RMS residual exceeds ``max_rms`` m gives no pose); the pose held through
+    frames that give none, and stale once older than ``stale_after_s`` s; the fit
+    residual's running average (time constant ``noise_window_s`` s) and the low-pass of the
+    position and line of sight (time constant ``smoothing_s`` s, growing with the residual
+    over ``noise_ref_m`` m up to ``max_smoothing_s`` s; in two stages through the
+    cross-covariance when ``smooth_cross``)."""
+
+    def __init__(self, layout: _F64, *, min_markers: int, min_spread: float,
+                 reject_outlier: bool, outlier_threshold: float, max_rms: float,
+                 stale_after_s: float, smoothing_s: float, noise_ref_m: float,
+                 max_smoothing_s: float, noise_window_s: float, smooth_cross: bool) -> None: ...
+    @property
+    def markers(self) -> int:
+        """How many markers the layout has (N)."""
+    def fit(self, observed: _F64, valid: npt.NDArray[np.bool_] | None = None, now: float = 0.0
+            ) -> tuple[tuple[_F64, _F64, _F64] | None, float, int, int]:
+        """Fit one frame ``observed`` (N, 3) float64, m, with ``valid`` (N,) bool, at ``now``
+        s (markers with a non-finite coordinate count as missing); a pose replaces the held
+        one. Returns ``(pose, rms, n_used, rejected)``: pose ``(position (3,), rotation (3,
+        3), cross-covariance (3, 3))`` or None, rms the RMS residual in m (NaN without a
+        pose), rejected the dropped outlier's index or -1. ``ValueError`` for another shape."""
+    def step(self, positions: list[npt.NDArray[np.float32] | _F64],
+             valid: list[npt.NDArray[np.bool_]], now: float
+             ) -> tuple[float, tuple[_Vec3, _Vec3] | None] | None:
+        """One step at ``now`` s on the frames since the last: per frame the markers'
+        positions (M, 3) float32/float64, m, the head's N markers first, and their validity
+        (M,) bool. Fits the frames' mean. None before any pose; ``(measured, None)`` when the
+        held pose (fitted at ``measured`` s) is stale; else ``(measured, (position m, unit
+        line of sight))`` low-passed. ``ValueError`` naming the frame for a bad shape."""
+    def smooth(self, position: _Vec3, direction: _Vec3, now: float) -> tuple[_Vec3, _Vec3]:
+        """The low-pass of a pose from elsewhere (a head-pose tracker): m, unit vector."""
+    def restart(self) -> None:
+        """Start the low-pass afresh with the next pose."""
+    @property
+    def noise_ratio(self) -> float:
+        """The averaged fit residual over ``noise_ref_m`` when above it, else 1.0."""
+    @property
+    def residual_m(self) -> float:
+        """m: the averaged fit residual, 0.0 before the first fit."""
+    @property
+    def held_time(self) -> float | None:
+        """s: when the held pose was fitted, None before any."""
+    def counts(self) -> tuple[int, int, int, int]:
+        """(frames, fitted, no pose, outliers dropped)."""
+
+_Component = tuple[int, float, _Vec3, float, float, float]
+
+class GazeMap:
+    """Algorithm 4's state and step (native/src/gazemap.rs); parameters as
+    ``actors.gaze.gazemap.GazeMapParams`` (m, per step), checked there."""
+
+    def __init__(self, *, epsilon: float, nu: int, w0: float, sigma0: float, delta0: float,
+                 eta_w: float, d0: float, eta_sigma: float, sigma_max: float, eta_mu: float,
+                 beta: float, beta_r: float, recency_step: float, max_components: int,
+                 min_weight: float) -> None: ...
+    def __len__(self) -> int: ...
+    def step(self, focus: _Vec3 | None, now: float) -> int:
+        """One step with a finite focus (m) or None at ``now`` s: 0 none, 1 gathering,
+        2 created, 3 updated. ``ValueError`` for a focus that is not finite."""
+    @property
+    def last_component(self) -> int | None: ...
+    @property
+    def spread_scale(self) -> float: ...
+    @spread_scale.setter
+    def spread_scale(self, value: float) -> None: ...
+    def components(self) -> tuple[npt.NDArray[np.int64], _F64, _F64, _F64, _F64, _F64]:
+        """(ids (K,), w (K,), mu (K, 3) m, sigma (K,) m, w_r (K,), t (K,) s), copies."""
+    def strongest(self) -> _Component | None:
+        """(id, w, mu m, sigma m, w_r, t s) of the greatest w; None when empty."""
+    def most_recent(self) -> _Component | None:
+        """The same for the greatest w_r."""
+    def max_weight(self) -> float: ...
+    def total_weight(self) -> float: ...
+    def density(self, points: _F64, /) -> _F64:
+        """rho (Q,), 1/m^3, at points (Q, 3) m."""
+
+def gaze_focus(position: _Vec3, direction: _Vec3, targets: list[_Vec3],
+               angular_tolerance: float, fallback_distance: float, min_depth: float, /
+               ) -> tuple[_Vec3, int, float]:
+    """The gaze focus of a head at ``position`` m looking along ``direction`` among the
+    scene points ``targets`` m (tolerance rad, distances m): (point m, target index or -1,
+    angle rad or NaN)."""

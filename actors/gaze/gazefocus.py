@@ -20,6 +20,7 @@ import numpy as np
 
 from actors.gaze._arrays import FloatArray, IntArray, as_float, is_float3
 from actors.gaze.errors import require
+from eica_async import _native
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,53 +68,23 @@ def _vec3(value: Any, what: str) -> tuple[float, float, float]:
 def gaze_focus(
     position: Any, direction: Any, targets: Any = None, params: GazeFocusParams | None = None
 ) -> GazeFocus:
-    """The gaze focus of one head: position (3,), line of sight (3,), scene points (M, 3).
-    The same as one row of `gaze_focus_batch`, written for the per-call cost: a handful of
-    scene points is cheaper in Python floats than in a chain of numpy calls."""
+    """The gaze focus of one head: position (3,), line of sight (3,), scene points (M, 3);
+    the same as one row of `gaze_focus_batch`, computed by the native core."""
     p = params or _DEFAULT
-    px, py, pz = _vec3(position, "position")
-    dx, dy, dz = _vec3(direction, "direction")
-    norm = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if norm > 0.0:
-        ux, uy, uz = dx / norm, dy / norm, dz / norm
-    else:  # no direction: no point along it either (numpy's 0/0 without the warning)
-        ux = uy = uz = math.nan
-    if targets is None:
-        return _fallback(px, py, pz, ux, uy, uz, p)
-    best, best_ang, best_depth = -1, math.inf, 0.0
-    tol, min_depth = p.angular_tolerance, p.min_depth
-    for k, (x, y, z) in enumerate(_rows3(targets)):
-        rx, ry, rz = x - px, y - py, z - pz
-        depth = rx * ux + ry * uy + rz * uz
-        if depth < min_depth:
-            continue
-        r = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if r == 0.0:
-            continue  # the head itself: no direction to it (NaN in the batch form)
-        ang = math.acos(min(max(depth / r, -1.0), 1.0))
-        if ang <= tol and ang < best_ang:  # NaN angles fail the first test
-            best, best_ang, best_depth = k, ang, depth
-    if best < 0:
-        return _fallback(px, py, pz, ux, uy, uz, p)
-    point = np.array([px + best_depth * ux, py + best_depth * uy, pz + best_depth * uz])
-    return GazeFocus(point, best, best_ang)
+    point, target, angle = _native.gaze_focus(
+        _vec3(position, "position"), _vec3(direction, "direction"),
+        [] if targets is None else _rows3(targets),
+        p.angular_tolerance, p.fallback_distance, p.min_depth)
+    return GazeFocus(np.array(point), target, angle)
 
 
-def _rows3(targets: Any) -> list[tuple[float, float, float]] | list[list[float]]:
-    """Scene points (M, 3) as rows of plain floats: a non-empty list of float 3-tuples (as the
-    Gaze-Map process builds it) as it is, anything else checked and converted."""
-    if type(targets) is list and targets and all(is_float3(t) for t in targets):
+def _rows3(targets: Any) -> list[tuple[float, float, float]]:
+    """Scene points (M, 3) as rows of plain floats: a list of float 3-tuples (as the Gaze-Map
+    process builds it) as it is, anything else checked and converted."""
+    if type(targets) is list and all(is_float3(t) for t in targets):
         return targets
-    scene = targets if isinstance(targets, np.ndarray) and targets.dtype == np.float64 and \
-        targets.ndim == 2 and targets.shape[1] == 3 else as_float(targets, (None, 3), "targets")
-    rows: list[list[float]] = scene.tolist()
-    return rows
-
-
-def _fallback(px: float, py: float, pz: float, ux: float, uy: float, uz: float,
-              p: GazeFocusParams) -> GazeFocus:
-    d = p.fallback_distance
-    return GazeFocus(np.array([px + d * ux, py + d * uy, pz + d * uz]), -1, math.nan)
+    scene = as_float(targets, (None, 3), "targets")
+    return [(a, b, c) for a, b, c in scene.tolist()]
 
 
 def gaze_focus_batch(

@@ -1,12 +1,14 @@
 """Human-Head's stream fit: one frame at a time, as the perception process gets them.
 
 The same Kabsch fit as ``headpose.fit_pose`` (with the leave-one-out refit of one outlying
-marker), done per frame by the native core (``eica_async._native.HeadFit``); this module
-checks the inputs, keeps the last pose through frames that give none, and counts.
+marker), done per frame by the native core (``eica_async._native.HeadStream``, the one
+Human-Head steps with), which also holds the last pose through frames that give none and
+counts; this module checks the inputs and gives the results their Python types.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from actors.gaze._arrays import FloatArray, as_bool, as_float
@@ -24,9 +26,11 @@ class HeadTracker:
             self._layout.shape[0] >= 3, "HeadTracker", "layout", ">= 3 markers", self._layout.shape
         )
         self._params = p = params or HeadFitParams()
-        self._fitter = _native.HeadFit(
+        self._fitter = _native.HeadStream(
             self._layout, min_markers=p.min_markers, min_spread=p.min_spread,
-            reject_outlier=p.reject_outlier, outlier_threshold=p.outlier_threshold)
+            reject_outlier=p.reject_outlier, outlier_threshold=p.outlier_threshold,
+            max_rms=p.max_rms, stale_after_s=math.inf, smoothing_s=0.0, noise_ref_m=0.0,
+            max_smoothing_s=0.0, noise_window_s=0.0, smooth_cross=False)
         self.pose: HeadPose | None = None
         """The latest pose, possibly held from an earlier frame (compare its time with now)."""
         self.last_fit: PoseFit | None = None
@@ -35,7 +39,7 @@ class HeadTracker:
         against the observed ones, over the markers the fit used (its rotation is this
         matrix's polar factor); a low-pass of it averages marker noise before the fit's
         nonlinearity."""
-        self._counts = {"frames": 0, "fitted": 0, "no_pose": 0, "outliers": 0, "bad_input": 0}
+        self._bad_input = 0
 
     def update(self, observed: Any, valid: Any = None, now: float = 0.0) -> HeadPose | None:
         """Fit one frame (N, 3) at time `now`; returns the current (fresh or held) pose.
@@ -46,24 +50,22 @@ class HeadTracker:
             obs = as_float(observed, (n, 3), "observed")
             ok = None if valid is None else as_bool(valid, (n,), "valid")
         except GazeInputError:
-            self._counts["bad_input"] += 1
+            self._bad_input += 1
             raise
-        self._counts["frames"] += 1
-        arrays, rms, n_used, rejected = self._fitter.fit(obs, ok)
-        if arrays is None or rms > self._params.max_rms:
+        arrays, rms, n_used, rejected = self._fitter.fit(obs, ok, now)
+        if arrays is None:
             self.last_fit = PoseFit(None, rms, n_used, rejected)
-            self._counts["no_pose"] += 1
             return self.pose
         position, rotation, cross = arrays
         self.pose, self.cross = HeadPose(now, position, rotation), cross
         self.last_fit = PoseFit(self.pose, rms, n_used, rejected)
-        self._counts["fitted"] += 1
-        self._counts["outliers"] += int(rejected >= 0)
         return self.pose
 
     def stats(self) -> dict[str, int]:
         """Counts of frames, fitted frames, frames without a pose, outliers dropped, bad inputs."""
-        return dict(self._counts)
+        frames, fitted, no_pose, outliers = self._fitter.counts()
+        return {"frames": frames, "fitted": fitted, "no_pose": no_pose, "outliers": outliers,
+                "bad_input": self._bad_input}
 
 
 def polar_rotation(cross: Any) -> FloatArray:

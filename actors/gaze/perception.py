@@ -14,13 +14,14 @@ import numpy as np
 from actors.robovie.kinematics import HeadKinematics
 from actors.robovie.messages import JointState
 from actors.robovie.model import DEFAULT_MODEL, RobovieModel
-from eica_async import ArraySample, Category, ConfigPath, Process, Sample
+from eica_async import ArraySample, Category, ConfigPath, Process, Sample, _native
 
+from ._arrays import as_float
 from .confirming import NodDetector, NodParams
+from .errors import GazeInputError, require
 from .gazefocus import GazeFocusParams, gaze_focus
 from .gazemap import GazeMap, GazeMapParams
 from .headpose import HeadFitParams
-from .headtracker import HeadTracker, polar_rotation
 from .messages import (
     Annotation,
     Flag,
@@ -44,7 +45,6 @@ PARTS = slice(22, 28)     # the 6 scene markers close it (buttons, knob, LCD, LC
 ROBOT_PLACE = -2          # GazeMapState.most_recent when the human's last fixation is the robot
 _NAN3 = (math.nan, math.nan, math.nan)
 _NO_TARGETS = np.zeros((0, 3))
-_SUM = np.add.reduce
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -106,7 +106,11 @@ class HumanHeadParams:
 
 class HumanHead(Process):
     """The explainer's head pose from the 8 head markers (rigid-body fit), or from a head-pose
-    tracker's poses; a pose older than ``stale_after_s`` goes out marked not valid."""
+    tracker's poses; a pose older than ``stale_after_s`` goes out marked not valid.
+
+    The numeric work of a step (the frames' mean, the fit, the residual's average, the
+    low-pass) is the native core's ``HeadStream``; this shell drains the inputs, decides
+    where the pose comes from and publishes."""
 
     Params: ClassVar[type[Any]] = HumanHeadParams
     base_rate_hz: ClassVar[float] = 50.0
@@ -115,12 +119,11 @@ class HumanHead(Process):
         p: HumanHeadParams = self.params
         self._frames = self.stream(Category.SENSOR, "markers", MarkerFrame, maxsize=64)
         self._layout = self.slot(Category.SENSOR, "head_layout", ArraySample)
-        self._tracker: HeadTracker | None = None
+        self._core: _native.HeadStream | None = None
+        # a tracker's poses before any layout came are smoothed by a core with no layout
+        self._no_layout: _native.HeadStream | None = None
         self.history = PoseHistory(p.history_s, p.history_hz)
         self._key = self.key(Category.PERCEPT, "human_head")
-        self._filtered: tuple[Vec3, Vec3, float] | None = None
-        self._cross: np.ndarray | None = None  # the low-passed cross-covariance (smooth_cross)
-        self._residual: tuple[float, float] | None = None  # (average fit residual, time)
         self._noise_key = self.key(Category.PERCEPT, "human_head_noise")
         self._noise_sent = 1.0  # the last noise ratio published (1: clean, never sent)
         self._tracked = self.stream(Category.SENSOR, "head_pose", HeadPose, maxsize=64)
@@ -139,29 +142,39 @@ class HumanHead(Process):
                 self._step_tracker(tracked)
                 return
         frames, layout = self._frames.drain(), self._layout.value
-        if not frames or layout is None:
-            self._publish_if_stale(self.ctx.clock.now())
-            return
-        tracker = self._tracker
-        if tracker is None:
-            tracker = self._tracker = HeadTracker(layout.data, p.fit)
-        observed, valid = _mean_head(frames) if p.average_frames else (
-            frames[-1].positions[HEAD], frames[-1].valid[HEAD])
         now = self.ctx.clock.now()
-        pose = tracker.update(observed, valid, now)
-        if pose is None:
-            return
-        if now - pose.time > p.stale_after_s:
+        if not frames or layout is None:
             self._publish_if_stale(now)
             return
-        fit = tracker.last_fit
-        if fit is not None and fit.pose is pose:
-            self._track_residual(fit.rms, now)
-        cross = tracker.cross if p.smooth_cross else None
-        position, direction = self._smooth(pose.position.tolist(), pose.direction.tolist(),
-                                           cross, now)
-        self._fresh(now, pose.time, position, direction)
-        self._publish_noise(now)
+        core = self._core
+        if core is None:
+            core = self._core = self._make_core(layout.data)
+        if not p.average_frames:
+            frames = frames[-1:]
+        try:
+            out = core.step([f.positions for f in frames], [f.valid for f in frames], now)
+        except (ValueError, TypeError) as exc:  # a frame of the wrong shape or dtype
+            raise GazeInputError(f"HumanHead: {exc}") from None
+        if out is None:
+            return
+        measured, pose = out
+        if pose is None:
+            self._publish_if_stale(now)
+            return
+        self._fresh(now, measured, pose[0], pose[1])
+        self._publish_noise(now, core)
+
+    def _make_core(self, layout: Any) -> _native.HeadStream:
+        p: HumanHeadParams = self.params
+        f = p.fit
+        lay = as_float(layout, (None, 3), "layout")
+        require(lay.shape[0] >= 3, "HumanHead", "layout", ">= 3 markers", lay.shape)
+        return _native.HeadStream(
+            lay, min_markers=f.min_markers, min_spread=f.min_spread,
+            reject_outlier=f.reject_outlier, outlier_threshold=f.outlier_threshold,
+            max_rms=f.max_rms, stale_after_s=p.stale_after_s, smoothing_s=p.smoothing_s,
+            noise_ref_m=p.noise_ref_m, max_smoothing_s=p.max_smoothing_s,
+            noise_window_s=p.noise_window_s, smooth_cross=p.smooth_cross)
 
     def _fresh(self, now: float, measured: float, position: Vec3, direction: Vec3) -> None:
         self._last = (measured, position, direction)
@@ -184,111 +197,36 @@ class HumanHead(Process):
             self._publish_if_stale(now)
             return
         h = fresh[-1]
+        core = self._core or self._no_layout
+        if core is None:
+            # a face tracker's recording has no head layout: a core whose fit is never used
+            core = self._no_layout = self._make_core(_TRIANGLE)
         if self._last is not None and now - self._last[0] > self.params.stale_after_s:
-            self._filtered = None  # back after a dropout: start the low-pass afresh
-        position, direction = self._smooth(list(h.position), list(h.direction), None, now)
+            core.restart()  # back after a dropout: start the low-pass afresh
+        position, direction = core.smooth(_vec3(h.position), _vec3(h.direction), now)
         self._fresh(now, h.stamp, position, direction)
 
-    def _noise_ratio(self) -> float:
-        """The fit residual over ``noise_ref_m`` when above it, else 1 (a clean fit)."""
-        ref: float = self.params.noise_ref_m
-        if ref <= 0.0 or self._residual is None or self._residual[0] <= ref:
-            return 1.0
-        return self._residual[0] / ref
-
-    def _publish_noise(self, now: float) -> None:
+    def _publish_noise(self, now: float, core: _native.HeadStream) -> None:
         # Only on a change of 2% or more, and never while clean: a clean run's messages are
         # exactly what they were before this percept existed.
-        ratio, sent = self._noise_ratio(), self._noise_sent
+        ratio, sent = core.noise_ratio, self._noise_sent
         if ratio == sent or (ratio != 1.0 and abs(ratio - sent) < 0.02 * sent):
             return
         self._noise_sent = ratio
         self.ctx.bus.publish(self._noise_key, Sample(now, {"ratio": ratio,
-                                                           "residual_m": self._residual_m()}))
+                                                           "residual_m": core.residual_m}))
 
-    def _residual_m(self) -> float:
-        return self._residual[0] if self._residual is not None else 0.0
 
-    def _track_residual(self, rms: float, now: float) -> None:
-        if not math.isfinite(rms):
-            return
-        window = self.params.noise_window_s
-        if self._residual is None or window <= 0.0:
-            self._residual = (rms, now)
-            return
-        avg, t0 = self._residual
-        a = 1.0 - math.exp(-max(0.0, now - t0) / window)
-        self._residual = (avg + a * (rms - avg), now)
-
-    def _time_constant(self) -> float:
-        p: HumanHeadParams = self.params
-        return min(p.max_smoothing_s, p.smoothing_s * self._noise_ratio())
-
-    def _smooth(self, position: list[float], direction: list[float],
-                cross: np.ndarray | None, now: float) -> tuple[Vec3, Vec3]:
-        """The low-pass of the position and of the line of sight; with a ``cross``
-        covariance, the line of sight's is in two stages: the covariance, then the line of
-        sight of its rotation. Plain floats for the 3-vectors (they cost less so than in
-        numpy; the same element-wise operations give the same bits)."""
-        x, y, z = position
-        tau = self._time_constant()
-        if tau <= 0.0 or self._filtered is None:
-            self._cross = None if cross is None else cross.copy()
-            d = _line_of_sight(cross) if cross is not None else _vec3(direction)
-            self._filtered = ((x, y, z), d, now)
-            return (x, y, z), d
-        (px, py, pz), old, t0 = self._filtered
-        a = 1.0 - math.exp(-max(0.0, now - t0) / tau)
-        pos = (px + a * (x - px), py + a * (y - py), pz + a * (z - pz))
-        if cross is not None and self._cross is not None:
-            # two stages of half the time constant: the delay of one stage of tau, and at
-            # 25% noise a third of its step-to-step jitter (a second-order low-pass)
-            half = 1.0 - math.exp(-max(0.0, now - t0) / (0.5 * tau))
-            self._cross += half * (cross - self._cross)
-            d = _blend_direction(old, _line_of_sight(self._cross), half)
-        else:
-            d = _blend_direction(old, direction, a)
-        self._filtered = (pos, d, now)
-        return pos, d
+_TRIANGLE = np.eye(3)
 
 
 def _finite(v: Sequence[float]) -> bool:
     return all(math.isfinite(x) for x in v)
 
 
-def _vec3(v: list[float]) -> Vec3:
+def _vec3(v: Sequence[float]) -> Vec3:
     x, y, z = v
-    return (x, y, z)
-
-
-def _line_of_sight(cross: np.ndarray) -> Vec3:
-    u, v, w = polar_rotation(cross)[:, 0].tolist()
-    return (u, v, w)
-
-
-def _blend_direction(old: Vec3, new: Sequence[float], a: float) -> Vec3:
-    """old moved by ``a`` toward new, renormalised. The norm stays numpy's: it is a BLAS dot
-    product, whose rounding plain floats do not reproduce."""
-    (du, dv, dw), (u, v, w) = old, new
-    du, dv, dw = du + a * (u - du), dv + a * (v - dv), dw + a * (w - dw)
-    d3 = np.array((du, dv, dw))
-    norm = math.sqrt(d3.dot(d3)) or 1.0
-    return (du / norm, dv / norm, dw / norm)
-
-
-def _mean_head(frames: list[MarkerFrame]) -> tuple[np.ndarray, np.ndarray]:
-    """Per head marker, the mean of its valid samples over ``frames``, and which have one."""
-    if len(frames) == 1:
-        return frames[0].positions[HEAD], frames[0].valid[HEAD]
-    # np.array over the whole frames, then the head's rows: cheaper than np.stack over
-    # per-frame slices, and the same (F, 8, 3) float64 array
-    pos = np.array([f.positions for f in frames])[:, HEAD].astype(np.float64)
-    ok = np.array([f.valid for f in frames])[:, HEAD]
-    count = _SUM(ok, axis=0)  # ndarray.sum's own ufunc, without its Python wrapper
-    total = _SUM(np.where(ok[..., None], pos, 0.0), axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mean = total / count[:, None]
-    return mean, count > 0
+    return (float(x), float(y), float(z))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

@@ -7,7 +7,9 @@
 
 pub mod crc16;
 pub mod dynamixel;
+pub mod gazemap;
 pub mod head;
+pub mod humanhead;
 
 #[cfg(feature = "python")]
 mod py;

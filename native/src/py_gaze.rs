@@ -1,18 +1,26 @@
-//! The gaze controller's kernels in `eica_async._native`: Human-Head's marker fit.
+//! The gaze controller's kernels in `eica_async._native`: Human-Head's marker fit and its
+//! step around it, Gaze-Map's Algorithm 4 step and the gaze focus.
 //! The Python seams (`actors/gaze/headtracker.py`) check shapes and raise the gaze core's
 //! own errors; what reaches here is checked again and refused with a `ValueError`, never a
 //! panic.
 
 use nalgebra::{Matrix3, Vector3};
 use numpy::ndarray::{Array1, Array2, ArrayView2};
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+use crate::gazemap::{FocusParams, MapParams};
 use crate::head::{self, FitParams, HeadModel};
+use crate::humanhead::{mean_markers, SmoothParams, Step};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<HeadFit>()?;
+    m.add_class::<HeadStream>()?;
+    m.add_class::<PyGazeMap>()?;
+    m.add_function(wrap_pyfunction!(gaze_focus, m)?)?;
     m.add_function(wrap_pyfunction!(polar_rotation, m)?)?;
     Ok(())
 }
@@ -41,85 +49,6 @@ type PoseArrays<'py> = (
     Bound<'py, PyArray2<f64>>,
 );
 
-/// A head's marker layout (N, 3) and the parameters of its fit: one frame's Kabsch fit with
-/// the leave-one-out refit of an outlier, in one call.
-#[pyclass(frozen, module = "eica_async._native")]
-struct HeadFit {
-    model: HeadModel,
-}
-
-#[pymethods]
-impl HeadFit {
-    #[new]
-    #[pyo3(signature = (layout, *, min_markers, min_spread, reject_outlier, outlier_threshold))]
-    fn new(
-        layout: PyReadonlyArray2<'_, f64>,
-        min_markers: usize,
-        min_spread: f64,
-        reject_outlier: bool,
-        outlier_threshold: f64,
-    ) -> PyResult<Self> {
-        let layout = points(&layout.as_array(), "layout")?;
-        let params = FitParams {
-            min_markers,
-            min_spread,
-            reject_outlier,
-            outlier_threshold,
-        };
-        Ok(HeadFit {
-            model: HeadModel::new(layout, params),
-        })
-    }
-
-    /// Fit one frame `observed` (N, 3) float64, m, with `valid` (N,) bool or None; markers
-    /// with a non-finite coordinate count as missing. Returns ``(pose, rms, n_used,
-    /// rejected)``: pose is ``(position (3,), rotation (3, 3), cross (3, 3))`` or None, rms
-    /// the RMS residual in m (NaN without a pose), rejected the dropped outlier's index or -1.
-    #[pyo3(signature = (observed, valid = None))]
-    fn fit<'py>(
-        &self,
-        py: Python<'py>,
-        observed: PyReadonlyArray2<'py, f64>,
-        valid: Option<PyReadonlyArray1<'py, bool>>,
-    ) -> PyResult<(Option<PoseArrays<'py>>, f64, usize, i64)> {
-        let n = self.model.markers();
-        let obs = observed.as_array();
-        if obs.shape() != [n, 3] {
-            return Err(PyValueError::new_err(format!(
-                "observed: expected shape ({n}, 3), got {:?}",
-                obs.shape()
-            )));
-        }
-        let obs = points(&obs, "observed")?;
-        let mask: Option<Vec<bool>> = match &valid {
-            None => None,
-            Some(v) => {
-                let v = v.as_array();
-                if v.len() != n {
-                    return Err(PyValueError::new_err(format!(
-                        "valid: expected shape ({n},), got {:?}",
-                        v.shape()
-                    )));
-                }
-                Some(v.iter().copied().collect())
-            }
-        };
-        let fit = self.model.fit(&obs, mask.as_deref());
-        let pose = fit.pose.map(|p| {
-            let position = Array1::from_iter(p.position.iter().copied()).into_pyarray(py);
-            (position, matrix3(py, &p.rotation), matrix3(py, &p.cross))
-        });
-        let rejected = fit.rejected.map_or(-1, |k| k as i64);
-        Ok((pose, fit.rms, fit.n_used, rejected))
-    }
-
-    /// How many markers the layout has.
-    #[getter]
-    fn markers(&self) -> usize {
-        self.model.markers()
-    }
-}
-
 /// The proper rotation (3, 3) nearest the cross-covariance `cross` (3, 3) = sum p_i q_i^T
 /// (Kabsch: R minimising sum |R p_i - q_i|^2); all NaN when `cross` is not finite.
 #[pyfunction]
@@ -136,4 +65,441 @@ fn polar_rotation<'py>(
     }
     let m = Matrix3::from_fn(|i, j| c[(i, j)]);
     Ok(matrix3(py, &head::polar_rotation(&m)))
+}
+
+// --- Human-Head's step (native/src/humanhead.rs) ---------------------------------------
+
+/// One frame's marker coordinates: float32 (as the player and recordings carry them) or
+/// float64. Read by copy (`to_owned_array`): a frame is 84 numbers, and a copy costs less
+/// than registering a borrow of each array.
+#[derive(FromPyObject)]
+enum Coords<'py> {
+    F32(Bound<'py, PyArray2<f32>>),
+    F64(Bound<'py, PyArray2<f64>>),
+}
+
+/// The first `rows` markers of one frame as marker-major f64 coordinates, and their
+/// validity; a ValueError naming the frame for a shape that has fewer rows or not 3 columns.
+fn frame_rows(
+    coords: &Coords<'_>,
+    valid: &Bound<'_, PyArray1<bool>>,
+    rows: usize,
+    k: usize,
+) -> PyResult<(Vec<f64>, Vec<bool>)> {
+    fn take<T: Copy + Into<f64>>(a: &ArrayView2<'_, T>, rows: usize) -> Option<Vec<f64>> {
+        if a.ncols() != 3 || a.nrows() < rows {
+            return None;
+        }
+        Some(
+            a.rows()
+                .into_iter()
+                .take(rows)
+                .flat_map(|r| r.into_iter().map(|&c| c.into()))
+                .collect(),
+        )
+    }
+    let (got, shape) = match coords {
+        Coords::F32(a) => (take(&a.to_owned_array().view(), rows), a.shape().to_vec()),
+        Coords::F64(a) => (take(&a.to_owned_array().view(), rows), a.shape().to_vec()),
+    };
+    let v = valid.to_owned_array();
+    match got {
+        Some(pos) if v.len() == shape[0] => Ok((pos, v.iter().take(rows).copied().collect())),
+        Some(_) => Err(PyValueError::new_err(format!(
+            "frames[{k}].valid: expected shape ({},), got {:?}",
+            shape[0],
+            v.shape()
+        ))),
+        None => Err(PyValueError::new_err(format!(
+            "frames[{k}].positions: expected shape (M >= {rows}, 3), got {shape:?}"
+        ))),
+    }
+}
+
+fn tuple3(v: &Vector3<f64>) -> (f64, f64, f64) {
+    (v[0], v[1], v[2])
+}
+
+type Vec3 = (f64, f64, f64);
+
+/// A step's outcome: None (no pose yet), (measured, None) (stale) or (measured, (position,
+/// line of sight)).
+type StepOut = Option<(f64, Option<(Vec3, Vec3)>)>;
+
+/// Human-Head's marker path in one object: the head's layout (N, 3) and fit, the pose held
+/// through frames that give none, the fit residual's running average and the low-pass of
+/// the position and line of sight (`actors.gaze.perception.HumanHeadParams`).
+#[pyclass(module = "eica_async._native")]
+struct HeadStream {
+    inner: crate::humanhead::HeadStream,
+}
+
+#[pymethods]
+impl HeadStream {
+    #[new]
+    #[pyo3(signature = (layout, *, min_markers, min_spread, reject_outlier, outlier_threshold,
+                        max_rms, stale_after_s, smoothing_s, noise_ref_m, max_smoothing_s,
+                        noise_window_s, smooth_cross))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        layout: PyReadonlyArray2<'_, f64>,
+        min_markers: usize,
+        min_spread: f64,
+        reject_outlier: bool,
+        outlier_threshold: f64,
+        max_rms: f64,
+        stale_after_s: f64,
+        smoothing_s: f64,
+        noise_ref_m: f64,
+        max_smoothing_s: f64,
+        noise_window_s: f64,
+        smooth_cross: bool,
+    ) -> PyResult<Self> {
+        let layout = points(&layout.as_array(), "layout")?;
+        let fit = FitParams {
+            min_markers,
+            min_spread,
+            reject_outlier,
+            outlier_threshold,
+        };
+        let smooth = SmoothParams {
+            smoothing_s,
+            noise_ref_m,
+            max_smoothing_s,
+            noise_window_s,
+            smooth_cross,
+        };
+        let model = HeadModel::new(layout, fit);
+        Ok(HeadStream {
+            inner: crate::humanhead::HeadStream::new(model, max_rms, stale_after_s, smooth),
+        })
+    }
+
+    /// How many markers the layout has (N).
+    #[getter]
+    fn markers(&self) -> usize {
+        self.inner.markers()
+    }
+
+    /// Fit one frame `observed` (N, 3) float64, m, with `valid` (N,) bool or None, at `now`
+    /// s; a pose replaces the held one. Returns ``(pose, rms, n_used, rejected)``: pose ``(position (3,),
+    /// rotation (3, 3), cross (3, 3))`` or None (also when the RMS residual exceeds
+    /// `max_rms`), rms in m (NaN without a pose), rejected the dropped outlier's index or -1.
+    #[pyo3(signature = (observed, valid = None, now = 0.0))]
+    fn fit<'py>(
+        &mut self,
+        py: Python<'py>,
+        observed: PyReadonlyArray2<'py, f64>,
+        valid: Option<PyReadonlyArray1<'py, bool>>,
+        now: f64,
+    ) -> PyResult<(Option<PoseArrays<'py>>, f64, usize, i64)> {
+        let n = self.inner.markers();
+        let obs = observed.as_array();
+        if obs.shape() != [n, 3] {
+            return Err(PyValueError::new_err(format!(
+                "observed: expected shape ({n}, 3), got {:?}",
+                obs.shape()
+            )));
+        }
+        let obs = points(&obs, "observed")?;
+        let mask = match &valid {
+            None => None,
+            Some(v) if v.as_array().len() == n => {
+                Some(v.as_array().iter().copied().collect::<Vec<_>>())
+            }
+            Some(v) => {
+                return Err(PyValueError::new_err(format!(
+                    "valid: expected shape ({n},), got {:?}",
+                    v.shape()
+                )))
+            }
+        };
+        let fit = self.inner.fit(&obs, mask.as_deref(), now);
+        let pose = fit.pose.map(|p| {
+            let position = Array1::from_iter(p.position.iter().copied()).into_pyarray(py);
+            (position, matrix3(py, &p.rotation), matrix3(py, &p.cross))
+        });
+        Ok((
+            pose,
+            fit.rms,
+            fit.n_used,
+            fit.rejected.map_or(-1, |k| k as i64),
+        ))
+    }
+
+    /// One Human-Head step at `now` s on the frames received since the last one: per frame
+    /// its markers' positions (M, 3) float32 or float64, m, the head's N markers first, and
+    /// their validity (M,) bool. The frames' mean (per marker, over its valid samples) is
+    /// fitted. Returns None before any pose, ``(measured, None)`` when the held pose (fitted
+    /// at ``measured`` s) is older than ``stale_after_s``, else ``(measured, (position,
+    /// line of sight))`` low-passed, m and a unit vector.
+    fn step(
+        &mut self,
+        positions: Vec<Coords<'_>>,
+        valid: Vec<Bound<'_, PyArray1<bool>>>,
+        now: f64,
+    ) -> PyResult<StepOut> {
+        if positions.len() != valid.len() {
+            return Err(PyValueError::new_err(format!(
+                "step: {} position arrays for {} validity arrays",
+                positions.len(),
+                valid.len()
+            )));
+        }
+        let n = self.inner.markers();
+        let rows = positions
+            .iter()
+            .zip(&valid)
+            .enumerate()
+            .map(|(k, (p, v))| frame_rows(p, v, n, k))
+            .collect::<PyResult<Vec<_>>>()?;
+        let frames: Vec<(&[f64], &[bool])> = rows
+            .iter()
+            .map(|(p, v)| (p.as_slice(), v.as_slice()))
+            .collect();
+        let (mean, ok) = mean_markers(&frames, n);
+        Ok(match self.inner.step(&mean, Some(&ok), now) {
+            Step::NoPose => None,
+            Step::Stale(measured) => Some((measured, None)),
+            Step::Fresh {
+                measured,
+                position,
+                direction,
+            } => Some((measured, Some((tuple3(&position), tuple3(&direction))))),
+        })
+    }
+
+    /// The low-pass of a pose that did not come from the markers (a head-pose tracker's):
+    /// position (m) and line of sight at `now` s, smoothed as the fits are (no covariance).
+    fn smooth(&mut self, position: Vec3, direction: Vec3, now: f64) -> (Vec3, Vec3) {
+        let (p, d) = self.inner.smoother.smooth(
+            Vector3::new(position.0, position.1, position.2),
+            Vector3::new(direction.0, direction.1, direction.2),
+            None,
+            now,
+        );
+        (tuple3(&p), tuple3(&d))
+    }
+
+    /// Start the low-pass afresh with the next pose (after a dropout).
+    fn restart(&mut self) {
+        self.inner.smoother.restart();
+    }
+
+    /// The averaged fit residual over ``noise_ref_m`` when above it, else 1.0.
+    #[getter]
+    fn noise_ratio(&self) -> f64 {
+        self.inner.smoother.noise_ratio()
+    }
+
+    /// m: the averaged fit residual (0.0 before the first fit).
+    #[getter]
+    fn residual_m(&self) -> f64 {
+        self.inner.smoother.residual_m()
+    }
+
+    /// s: the time the held pose was fitted at, None before any.
+    #[getter]
+    fn held_time(&self) -> Option<f64> {
+        self.inner.held().map(|(t, _)| *t)
+    }
+
+    /// Counts: frames fitted, those that gave a pose, those that gave none, outliers dropped.
+    fn counts(&self) -> (u64, u64, u64, u64) {
+        let c = &self.inner.counts;
+        (c.frames, c.fitted, c.no_pose, c.outliers)
+    }
+}
+
+// --- Gaze-Map's step and the gaze focus (native/src/gazemap.rs) -------------------------
+
+/// One component as Python gets it: (id, w, mu (x, y, z) m, sigma m, w_r, t s).
+type ComponentTuple = (i64, f64, Vec3, f64, f64, f64);
+
+fn component_tuple(c: &crate::gazemap::Component) -> ComponentTuple {
+    (c.id, c.w, (c.mu[0], c.mu[1], c.mu[2]), c.sigma, c.w_r, c.t)
+}
+
+/// The components as arrays: ids (K,) int64, w (K,), mu (K, 3) m, sigma (K,) m, w_r (K,),
+/// t (K,) s.
+type ComponentArrays<'py> = (
+    Bound<'py, PyArray1<i64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+);
+
+/// Algorithm 4's state and step (`actors.gaze.gazemap.GazeMap` is its Python face); the
+/// parameters are `GazeMapParams`', checked there.
+#[pyclass(name = "GazeMap", module = "eica_async._native")]
+struct PyGazeMap {
+    inner: crate::gazemap::GazeMap,
+}
+
+#[pymethods]
+impl PyGazeMap {
+    #[new]
+    #[pyo3(signature = (*, epsilon, nu, w0, sigma0, delta0, eta_w, d0, eta_sigma, sigma_max,
+                        eta_mu, beta, beta_r, recency_step, max_components, min_weight))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        epsilon: f64,
+        nu: usize,
+        w0: f64,
+        sigma0: f64,
+        delta0: f64,
+        eta_w: f64,
+        d0: f64,
+        eta_sigma: f64,
+        sigma_max: f64,
+        eta_mu: f64,
+        beta: f64,
+        beta_r: f64,
+        recency_step: f64,
+        max_components: usize,
+        min_weight: f64,
+    ) -> PyResult<Self> {
+        if max_components == 0 {
+            return Err(PyValueError::new_err(
+                "max_components: expected >= 1, got 0",
+            ));
+        }
+        let p = MapParams {
+            epsilon,
+            nu,
+            w0,
+            sigma0,
+            delta0,
+            eta_w,
+            d0,
+            eta_sigma,
+            sigma_max,
+            eta_mu,
+            beta,
+            beta_r,
+            recency_step,
+            max_components,
+            min_weight,
+        };
+        Ok(PyGazeMap {
+            inner: crate::gazemap::GazeMap::new(p),
+        })
+    }
+
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// One step with gaze focus `focus` (x, y, z) m, finite, or None (no focus), at `now`
+    /// s; returns what it did: 0 none, 1 gathering, 2 created, 3 updated.
+    fn step(&mut self, focus: Option<Vec3>, now: f64) -> PyResult<u8> {
+        let g = focus.map(|(x, y, z)| [x, y, z]);
+        if g.is_some_and(|g| !g.iter().all(|c| c.is_finite())) {
+            return Err(PyValueError::new_err("focus: not finite"));
+        }
+        Ok(self.inner.step(g, now) as u8)
+    }
+
+    /// The id of the component the last fixation created or reinforced (None before any).
+    #[getter]
+    fn last_component(&self) -> Option<i64> {
+        self.inner.last_component
+    }
+
+    /// The factor on ``sigma0`` of new components (when above 1).
+    #[getter]
+    fn get_spread_scale(&self) -> f64 {
+        self.inner.spread_scale
+    }
+
+    #[setter]
+    fn set_spread_scale(&mut self, value: f64) {
+        self.inner.spread_scale = value;
+    }
+
+    /// All components as arrays (copies).
+    fn components<'py>(&self, py: Python<'py>) -> ComponentArrays<'py> {
+        let cs: Vec<_> = self.inner.components().collect();
+        let mu = Array2::from_shape_fn((cs.len(), 3), |(i, j)| cs[i].mu[j]);
+        (
+            Array1::from_iter(cs.iter().map(|c| c.id)).into_pyarray(py),
+            Array1::from_iter(cs.iter().map(|c| c.w)).into_pyarray(py),
+            mu.into_pyarray(py),
+            Array1::from_iter(cs.iter().map(|c| c.sigma)).into_pyarray(py),
+            Array1::from_iter(cs.iter().map(|c| c.w_r)).into_pyarray(py),
+            Array1::from_iter(cs.iter().map(|c| c.t)).into_pyarray(py),
+        )
+    }
+
+    /// The component of greatest spatial weight, None when the map is empty.
+    fn strongest(&self) -> Option<ComponentTuple> {
+        self.inner.strongest().as_ref().map(component_tuple)
+    }
+
+    /// The component of greatest temporal weight, None when the map is empty.
+    fn most_recent(&self) -> Option<ComponentTuple> {
+        self.inner.most_recent().as_ref().map(component_tuple)
+    }
+
+    /// The greatest spatial weight, 0.0 when the map is empty.
+    fn max_weight(&self) -> f64 {
+        self.inner.max_weight()
+    }
+
+    /// sum_k w_k.
+    fn total_weight(&self) -> f64 {
+        self.inner.total_weight()
+    }
+
+    /// rho at each of the points (Q, 3) float64, m: the mixture's density, 1/m^3.
+    fn density<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = points.as_array();
+        if q.ncols() != 3 {
+            return Err(PyValueError::new_err(format!(
+                "points: expected shape (N, 3), got {:?}",
+                q.shape()
+            )));
+        }
+        let rho = q
+            .rows()
+            .into_iter()
+            .map(|r| self.inner.density([r[0], r[1], r[2]]));
+        Ok(Array1::from_iter(rho).into_pyarray(py))
+    }
+}
+
+/// The gaze focus of a head at `position` (x, y, z) m looking along `direction` (any
+/// length) among the scene points `targets` [(x, y, z), ...] m: ``(point (x, y, z), target
+/// index or -1, angle rad or NaN)`` (`actors.gaze.gazefocus.gaze_focus`).
+#[pyfunction]
+#[pyo3(signature = (position, direction, targets, angular_tolerance, fallback_distance,
+                    min_depth, /))]
+fn gaze_focus(
+    position: Vec3,
+    direction: Vec3,
+    targets: Vec<Vec3>,
+    angular_tolerance: f64,
+    fallback_distance: f64,
+    min_depth: f64,
+) -> (Vec3, i64, f64) {
+    let p = FocusParams {
+        angular_tolerance,
+        fallback_distance,
+        min_depth,
+    };
+    let scene: Vec<[f64; 3]> = targets.iter().map(|&(x, y, z)| [x, y, z]).collect();
+    let f = crate::gazemap::gaze_focus(
+        [position.0, position.1, position.2],
+        [direction.0, direction.1, direction.2],
+        &scene,
+        &p,
+    );
+    let point = (f.point[0], f.point[1], f.point[2]);
+    (point, f.target.map_or(-1, |k| k as i64), f.angle)
 }

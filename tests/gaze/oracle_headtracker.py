@@ -1,4 +1,4 @@
-"""The NumPy Human-Head fit that the native core (``eica_async._native.HeadFit``) replaced,
+"""The NumPy Human-Head fit that the native core (``eica_async._native.HeadStream``) replaced,
 kept as the test oracle: the same algorithm as main's ``actors/gaze/headtracker.py`` at
 4d1755a, with numpy's public linear algebra instead of its private gufuncs and without the
 per-mask caches (they changed the cost, not the result)."""
