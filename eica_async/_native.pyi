@@ -196,3 +196,23 @@ def gaze_focus(position: _Vec3, direction: _Vec3, targets: list[_Vec3],
     """The gaze focus of a head at ``position`` m looking along ``direction`` among the
     scene points ``targets`` m (tolerance rad, distances m): (point m, target index or -1,
     angle rad or NaN)."""
+
+class SpectralVad:
+    """Speaking's spectral voice-activity detector (native/src/speech.rs): ``window`` (n,)
+    float64 is the analysis frame's window, ``band`` (n // 2 + 1,) bool the FFT bins in the
+    speech band; ``sample_rate`` Hz, ``scale`` = 1 / (n sum window^2), ``rise`` the noise
+    floor's factor per frame, ``snr`` the band energy over the floor that is loud (a ratio),
+    ``min_energy`` per sample (full scale 1.0), ``min_band_ratio`` the band's share of the
+    frame's energy, ``onset_frames`` loud frames before one is voiced."""
+
+    def __init__(self, window: _F64, band: npt.NDArray[np.bool_], *, sample_rate: float,
+                 scale: float, rise: float, snr: float, min_energy: float,
+                 min_band_ratio: float, onset_frames: int) -> None: ...
+    def feed(self, samples: _F64, now: float, /) -> list[tuple[bool, float]]:
+        """The block (1-D, float64) ending at ``now`` s: per complete frame (voiced, time of
+        its last sample s)."""
+    @property
+    def noise_floor(self) -> float:
+        """The tracked band energy (NaN before the first frame)."""
+    @property
+    def frames(self) -> int: ...

@@ -10,6 +10,7 @@ pub mod dynamixel;
 pub mod gazemap;
 pub mod head;
 pub mod humanhead;
+pub mod speech;
 
 #[cfg(feature = "python")]
 mod py;

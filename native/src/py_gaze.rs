@@ -1,5 +1,6 @@
 //! The gaze controller's kernels in `eica_async._native`: Human-Head's marker fit and its
-//! step around it, Gaze-Map's Algorithm 4 step and the gaze focus.
+//! step around it, Gaze-Map's Algorithm 4 step and the gaze focus, Speaking's spectral
+//! voice-activity detector.
 //! The Python seams (`actors/gaze/headtracker.py`) check shapes and raise the gaze core's
 //! own errors; what reaches here is checked again and refused with a `ValueError`, never a
 //! panic.
@@ -21,6 +22,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<HeadStream>()?;
     m.add_class::<PyGazeMap>()?;
     m.add_function(wrap_pyfunction!(gaze_focus, m)?)?;
+    m.add_class::<PySpectralVad>()?;
     m.add_function(wrap_pyfunction!(polar_rotation, m)?)?;
     Ok(())
 }
@@ -502,4 +504,65 @@ fn gaze_focus(
     );
     let point = (f.point[0], f.point[1], f.point[2]);
     (point, f.target.map_or(-1, |k| k as i64), f.angle)
+}
+
+// --- Speaking's spectral detector (native/src/speech.rs) ---------------------------------
+
+/// The spectral voice-activity detector's frames (`SpectralSpeechDetector` is its Python
+/// face and derives every constant).
+#[pyclass(name = "SpectralVad", module = "eica_async._native")]
+struct PySpectralVad {
+    inner: crate::speech::SpectralVad,
+}
+
+#[pymethods]
+impl PySpectralVad {
+    #[new]
+    #[pyo3(signature = (window, band, *, sample_rate, scale, rise, snr, min_energy,
+                        min_band_ratio, onset_frames))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        window: PyReadonlyArray1<'_, f64>,
+        band: PyReadonlyArray1<'_, bool>,
+        sample_rate: f64,
+        scale: f64,
+        rise: f64,
+        snr: f64,
+        min_energy: f64,
+        min_band_ratio: f64,
+        onset_frames: u64,
+    ) -> PyResult<Self> {
+        let p = crate::speech::SpectralParams {
+            sample_rate,
+            window: window.as_array().to_vec(),
+            band: band.as_array().to_vec(),
+            scale,
+            rise,
+            snr,
+            min_energy,
+            min_band_ratio,
+            onset_frames,
+        };
+        crate::speech::SpectralVad::new(p)
+            .map(|inner| PySpectralVad { inner })
+            .map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// Feed the block of samples (1-D float64, full scale 1.0) that ends at `now` s; returns
+    /// per complete frame ``(voiced, time its last sample was taken s)``.
+    fn feed(&mut self, samples: Bound<'_, PyArray1<f64>>, now: f64) -> Vec<(bool, f64)> {
+        self.inner.feed(&samples.to_owned_array().to_vec(), now)
+    }
+
+    /// The tracked band energy of the background (NaN before the first frame).
+    #[getter]
+    fn noise_floor(&self) -> f64 {
+        self.inner.noise_floor()
+    }
+
+    /// Frames analysed so far.
+    #[getter]
+    fn frames(&self) -> u64 {
+        self.inner.frames
+    }
 }

@@ -235,3 +235,59 @@ def test_a_gaze_focus_refuses_bad_shapes_with_the_gaze_error() -> None:
         gaze_focus((0.0, 0.0, 0.0), "ab")
     f = gaze_focus(np.zeros(3), np.array([1.0, 0.0, 0.0]), np.zeros((0, 3)))
     assert f.target == -1 and f.point.tolist() == [1.0, 0.0, 0.0] and math.isnan(f.angle)
+
+
+# --- Speaking's spectral detector ---------------------------------------------------------
+
+block = st.lists(st.one_of(st.floats(-1.0, 1.0), wild), max_size=700)
+
+
+@settings(max_examples=120, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), blocks=st.lists(st.integers(0, 900), min_size=1,
+                                                       max_size=30),
+       level=st.sampled_from([0.0, 1e-6, 1e-3, 0.3]), tone=st.booleans(),
+       rate=st.sampled_from([8000.0, 16000.0]))
+def test_native_spectral_detector_equals_the_oracle(seed: int, blocks: list[int], level: float,
+                                                   tone: bool, rate: float) -> None:
+    from actors.gaze.speaking import SpectralSpeechDetector, SpectralSpeechParams
+    from tests.gaze.oracle_speaking import SpectralSpeechDetector as Oracle
+
+    p = SpectralSpeechParams(sample_rate=rate)
+    native, oracle = SpectralSpeechDetector(p), Oracle(p)
+    rng = np.random.default_rng(seed)
+    start, now = 0, 0.0
+    for size in blocks:
+        x = rng.normal(scale=level, size=size)
+        if tone:
+            x += 0.2 * np.sin(2 * np.pi * 300.0 * (start + np.arange(size)) / rate)
+        start += size
+        now += size / rate
+        assert native.update(x, now) == oracle.update(x, now)
+        assert native.speaking_duration(now) == oracle.speaking_duration(now)
+    assert native.frames == oracle.frames
+    assert _close(native.noise_floor, oracle.noise_floor)
+
+
+@settings(max_examples=100, deadline=None)
+@given(blocks=st.lists(block, min_size=1, max_size=6))
+def test_any_sound_gives_what_the_oracle_gives(blocks: list[list[float]]) -> None:
+    from actors.gaze.speaking import SpectralSpeechDetector, SpectralSpeechParams
+    from tests.gaze.oracle_speaking import SpectralSpeechDetector as Oracle
+
+    p = SpectralSpeechParams(sample_rate=8000.0, frame_s=0.008)  # 64-sample frames
+    native, oracle = SpectralSpeechDetector(p), Oracle(p)
+    for i, b in enumerate(blocks):
+        with np.errstate(all="ignore"):
+            assert native.update(b, 0.1 * i) == oracle.update(b, 0.1 * i)
+    assert native.frames == oracle.frames
+
+
+def test_a_detector_refuses_samples_that_are_not_one_dimensional() -> None:
+    from actors.gaze.speaking import SpectralSpeechDetector
+
+    with pytest.raises(GazeInputError, match=r"samples: expected shape \(N\)"):
+        SpectralSpeechDetector().update(np.zeros((2, 2)), 0.0)
+    with pytest.raises(ValueError, match="band: expected 33 bins"):
+        _native.SpectralVad(np.hanning(64), np.ones(3, bool), sample_rate=8000.0, scale=1.0,
+                            rise=1.0, snr=1.0, min_energy=0.0, min_band_ratio=0.5,
+                            onset_frames=1)
