@@ -11,8 +11,8 @@ Three entry points share the method:
 - `fit_poses` fits a stack of frames at once (np.linalg.svd works on stacks): the
   evaluation fits whole marker logs with it.
 - `fit_pose` fits one frame.
-- `HeadTracker` (``headtracker.py``) fits a stream of frames one at a time, written for
-  the per-call cost, and keeps the last pose when a frame gives none.
+- `HeadTracker` (``headtracker.py``) fits a stream of frames one at a time in the native
+  core (the fit Human-Head steps with), and keeps the last pose when a frame gives none.
 
 `PoseHistory` (``posehistory.py``) is the process's memory of the poses.
 """
