@@ -7,8 +7,11 @@
 
 pub mod crc16;
 pub mod dynamixel;
+pub mod gazemap;
 pub mod head;
+pub mod humanhead;
 pub mod kinematics;
+pub mod speech;
 
 #[cfg(feature = "python")]
 mod py;
