@@ -7,7 +7,11 @@
 
 pub mod crc16;
 pub mod dynamixel;
+pub mod gazemap;
 pub mod head;
+pub mod humanhead;
+pub mod kinematics;
+pub mod speech;
 
 #[cfg(feature = "python")]
 mod py;
@@ -15,3 +19,7 @@ mod py;
 mod py_bus;
 #[cfg(feature = "python")]
 mod py_gaze;
+#[cfg(feature = "python")]
+mod py_kinematics;
+#[cfg(feature = "python")]
+mod py_master;

@@ -99,18 +99,56 @@ async def main():
                 await anyio.sleep(0.05)
                 print("stopped cleanly")
 
+before = signal.getsignal(signal.SIGINT)
 runner.run(main)
-print("handler restored:", signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+print("handler restored:", signal.getsignal(signal.SIGINT) is before)
 """
 
 
-def test_a_second_signal_while_stopping_does_not_break_the_clean_stop() -> None:
+@pytest.mark.parametrize("inherited", [signal.SIG_DFL, signal.SIG_IGN],
+                         ids=["sigint-default", "sigint-ignored"])
+def test_a_second_signal_while_stopping_does_not_break_the_clean_stop(
+        inherited: signal.Handlers) -> None:
     """A terminal's Ctrl-C and a supervisor's SIGTERM together, or Ctrl-C pressed twice: the
-    second, arriving while the stop is under way, must not become a KeyboardInterrupt."""
+    second, arriving while the stop is under way, must not become a KeyboardInterrupt; the
+    handlers are given back as they were. A process started in the background by a shell
+    without job control inherits SIGINT ignored (the test's old "handler restored: False"
+    when the suite ran that way): both starts are tested."""
+    def start_with() -> None:
+        signal.signal(signal.SIGINT, inherited)
+
     out = subprocess.run([sys.executable, "-c", SECOND_SIGNAL], cwd=ROOT, capture_output=True,
-                         text=True, timeout=300, check=False)
+                         text=True, timeout=300, check=False, preexec_fn=start_with)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split("\n")[:2] == ["stopped cleanly", "handler restored: True"]
+
+
+STUCK_STOP = """
+import os, signal, time, anyio
+from eica_async import runner
+
+runner.STOP_GRACE_S = 1.0
+
+async def main():
+    async with anyio.create_task_group() as tg:
+        await tg.start(runner.cancel_on_signals, tg.cancel_scope)
+        os.kill(os.getpid(), signal.SIGTERM)
+        try:
+            await anyio.sleep_forever()
+        finally:
+            print("stopping", flush=True)
+            time.sleep(600)  # the stop stuck in a blocking call, as in native code
+
+runner.run(main)
+"""
+
+
+def test_a_stop_that_hangs_ends_the_process_with_the_stacks_that_held_it() -> None:
+    out = subprocess.run([sys.executable, "-c", STUCK_STOP], cwd=ROOT, capture_output=True,
+                         text=True, timeout=300, check=False)
+    assert out.stdout == "stopping\n"
+    assert out.returncode == 1, out.stderr
+    assert "Timeout (0:00:01)!" in out.stderr and "in main" in out.stderr, out.stderr
 
 
 @pytest.mark.parametrize("argv", [
