@@ -293,11 +293,12 @@ fn quaternion_rotation(q: &Vector4<f64>) -> Matrix3<f64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nalgebra::{Rotation3, Unit};
 
-    fn layout() -> Vec<Vector3<f64>> {
+    /// The eight head markers of the tests (metres, head frame).
+    pub(crate) fn layout() -> Vec<Vector3<f64>> {
         [
             [0.08, 0.0, 0.05],
             [0.07, 0.06, 0.02],

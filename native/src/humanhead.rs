@@ -293,18 +293,9 @@ mod tests {
     use super::*;
     use crate::head::FitParams;
 
+    /// The first six of the head tests' markers.
     fn layout() -> Vec<Vector3<f64>> {
-        [
-            [0.08, 0.0, 0.05],
-            [0.07, 0.06, 0.02],
-            [0.07, -0.06, 0.02],
-            [0.0, 0.08, 0.0],
-            [0.0, -0.08, 0.0],
-            [-0.06, 0.05, 0.06],
-        ]
-        .iter()
-        .map(|p| Vector3::new(p[0], p[1], p[2]))
-        .collect()
+        crate::head::tests::layout()[..6].to_vec()
     }
 
     #[test]
