@@ -11,12 +11,13 @@ not a float (type, field, integer, string, flag, array shape, which values are N
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+
+from .messages import Message, message_fields
 
 
 def difference(a: Any, b: Any) -> float | None:
@@ -28,9 +29,8 @@ def difference(a: Any, b: Any) -> float | None:
         return _floats(a, b)
     if isinstance(a, np.ndarray):
         return _arrays(a, b)
-    if dataclasses.is_dataclass(a):
-        return _all([difference(getattr(a, f.name), getattr(b, f.name))
-                     for f in dataclasses.fields(a)])
+    if isinstance(a, Message):
+        return _all([difference(getattr(a, n), getattr(b, n)) for n in message_fields(a)])
     if isinstance(a, Mapping):
         if a.keys() != b.keys():
             return None

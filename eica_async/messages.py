@@ -1,6 +1,11 @@
-"""Typed messages: small frozen records with slots, a type id and a version.
+"""Typed messages: small frozen records with a type id and a version.
 
-A message class is a frozen, slotted dataclass decorated with ``@message``.
+A message class is declared like a frozen dataclass and decorated with ``@message``;
+the decorator makes it a frozen ``msgspec.Struct`` (tagged ``_t`` = its type id), which
+is ~9x cheaper to build than a frozen dataclass and which the codec decodes straight from
+msgpack without an intermediate map (decision 0161). A message's fields are
+``message_fields(cls)``; the struct's one extra field, ``_v`` (its version, always the
+class's), is the wire's version key and no field of the message.
 A published message is shared, not copied: the in-process bus hands the same
 object to every subscriber and recorders encode it a little later, so its
 arrays must not be changed after publishing (publish a new array instead).
@@ -11,14 +16,15 @@ point); there is no global table that imports can change.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Iterable
-from importlib.metadata import entry_points
-from typing import Any, ClassVar, TypeVar, dataclass_transform
+from typing import Any, ClassVar, Literal, TypeVar, dataclass_transform
 
+import msgspec
 import numpy as np
 
 T = TypeVar("T")
+
+VERSION_FIELD = "_v"  # the wire's version key, a (last, defaulted) field of every message
 
 
 class Message:
@@ -29,40 +35,56 @@ class Message:
     version: ClassVar[int] = 1
 
 
-@dataclass_transform()
+class _Struct(msgspec.Struct, Message, frozen=True, gc=False):
+    """What ``@message`` classes really derive from. ``gc=False``: a message holds no
+    reference cycles (frozen, made of numbers, strings, tuples, dicts and arrays), so the
+    collector never needs to walk the thousands alive in queues and recorders."""
+
+
+def _is_classvar(hint: Any) -> bool:
+    if isinstance(hint, str):
+        return hint.startswith(("ClassVar", "typing.ClassVar"))
+    return getattr(hint, "__origin__", None) is ClassVar or hint is ClassVar
+
+
+_NOT_COPIED = frozenset({"__annotations__", "__dict__", "__weakref__", "__slots__",
+                         "__module__", "__qualname__", "__orig_bases__"})
+
+
+@dataclass_transform(frozen_default=True)
 def message(type_id: str, version: int = 1) -> Callable[[type[T]], type[T]]:
-    """Make ``cls`` a frozen slotted dataclass message with a stable type id."""
+    """Make ``cls`` a frozen message struct with a stable type id (and version)."""
 
     def wrap(cls: type[T]) -> type[T]:
-        made = dataclasses.dataclass(frozen=True, slots=True)(cls)
-        made.type_id = type_id  # type: ignore[attr-defined]
-        made.version = version  # type: ignore[attr-defined]
-        _fast_init(made)
-        return made
+        namespace = {k: v for k, v in vars(cls).items() if k not in _NOT_COPIED}
+        fields: list[tuple[str, Any] | tuple[str, Any, Any]] = []
+        for name, hint in vars(cls).get("__annotations__", {}).items():
+            if _is_classvar(hint):
+                continue
+            if name in namespace:  # a default
+                fields.append((name, hint, namespace.pop(name)))
+            else:
+                fields.append((name, hint))
+        if any(name == VERSION_FIELD for name, *_ in fields):
+            raise TypeError(f"{cls.__name__}: {VERSION_FIELD!r} is the version's key")
+        fields.append((VERSION_FIELD, Literal[version], version))
+        namespace.update(type_id=type_id, version=version)
+        bases = tuple(b for b in cls.__bases__ if b is not Message) or (_Struct,)
+        if not any(issubclass(b, _Struct) for b in bases):
+            raise TypeError(f"{cls.__name__} must derive from Message")
+        made = msgspec.defstruct(
+            cls.__name__, fields, bases=bases, module=cls.__module__, namespace=namespace,
+            tag_field="_t", tag=type_id, frozen=True, gc=False, forbid_unknown_fields=True)
+        made.__qualname__ = cls.__qualname__
+        return made  # type: ignore[return-value]
 
     return wrap
 
 
-def _fast_init(cls: type[Any]) -> None:
-    """Give ``cls`` an ``__init__`` with the same parameters and effect as the frozen
-    dataclass's, which sets each slot through its descriptor instead of calling
-    ``object.__setattr__`` by name: about half the cost, and messages are built on every
-    hot path. Classes with defaults or ``__post_init__`` keep the dataclass's own."""
-    fields = dataclasses.fields(cls)
-    if hasattr(cls, "__post_init__") or any(
-            f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
-            or not f.init or f.kw_only for f in fields):
-        return
-    names = [f.name for f in fields]
-    if not names:
-        return
-    env = {f"_set_{n}": getattr(cls, n).__set__ for n in names}
-    body = "".join(f"    _set_{n}(self, {n})\n" for n in names)
-    exec(f"def __init__(self, {', '.join(names)}):\n{body}", env)
-    init = env["__init__"]
-    init.__qualname__ = f"{cls.__qualname__}.__init__"
-    init.__annotations__ = dict(cls.__init__.__annotations__)
-    cls.__init__ = init
+def message_fields(cls: type[Message] | Message) -> tuple[str, ...]:
+    """The names of a message's fields, in order (without the version key)."""
+    names: tuple[str, ...] = cls.__struct_fields__  # type: ignore[union-attr]
+    return names[:-1] if names and names[-1] == VERSION_FIELD else names
 
 
 Command = dict[str, float]
@@ -291,6 +313,7 @@ class MessageRegistry:
 
     def __init__(self, types: Iterable[type[Message]] = CORE_MESSAGES) -> None:
         self._by_id: dict[str, type[Message]] = {}
+        self.revision = 0  # counts additions: a codec rebuilds its decoder when it moved
         for cls in types:
             self.add(cls)
 
@@ -300,7 +323,9 @@ class MessageRegistry:
         known = self._by_id.get(cls.type_id)
         if known is not None and known is not cls:
             raise ValueError(f"type id {cls.type_id!r} is taken by {known.__qualname__}")
-        self._by_id[cls.type_id] = cls
+        if known is None:
+            self._by_id[cls.type_id] = cls
+            self.revision += 1
 
     def get(self, type_id: str) -> type[Message] | None:
         return self._by_id.get(type_id)
@@ -314,6 +339,8 @@ class MessageRegistry:
     @classmethod
     def with_plugins(cls) -> MessageRegistry:
         """Core types plus every tuple listed under the ``eica.messages`` entry point."""
+        from importlib.metadata import entry_points
+
         registry = cls()
         for ep in entry_points(group="eica.messages"):
             for extra in ep.load():

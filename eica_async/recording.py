@@ -14,7 +14,6 @@ stored as MCAP metadata.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import gc
 import json
 import math
@@ -34,7 +33,7 @@ from .codec import Codec
 from .errors import CodecError, EicaError
 from .mcap_scan import MAGIC, Scan, scan
 from .mcap_write import ChunkedWriter
-from .messages import Message
+from .messages import Message, message_fields
 from .topics import intersects
 from .transport import Subscription, Transport
 
@@ -194,8 +193,8 @@ def to_json(value: Any) -> Any:
     """A message as plain JSON: fields by name plus ``_type``; NaN and infinities as null."""
     if isinstance(value, Message):
         out: dict[str, Any] = {"_type": value.type_id}
-        for f in dataclasses.fields(value):  # type: ignore[arg-type]
-            out[f.name] = to_json(getattr(value, f.name))
+        for name in message_fields(value):
+            out[name] = to_json(getattr(value, name))
         return out
     if isinstance(value, np.ndarray):
         return to_json(value.tolist())

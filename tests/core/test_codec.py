@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 import types
 import typing
@@ -13,7 +12,7 @@ import numpy as np
 import pytest
 
 from eica_async import Codec, CodecError, MessageRegistry, MessageTooLarge, UnknownMessageType
-from eica_async.messages import Action, Message
+from eica_async.messages import Action, Message, message_fields
 
 REGISTRY = MessageRegistry.with_plugins()
 
@@ -52,16 +51,15 @@ def sample(hint: Any, depth: int = 0) -> Any:
 
 def build(cls: type[Message], depth: int = 0) -> Message:
     hints = typing.get_type_hints(cls)
-    return cls(**{f.name: sample(hints[f.name], depth)  # type: ignore[call-arg]
-                  for f in dataclasses.fields(cls)})  # type: ignore[arg-type]
+    return cls(**{name: sample(hints[name], depth) for name in message_fields(cls)})
 
 
 def _equal(a: Any, b: Any) -> bool:
     if isinstance(a, np.ndarray):
         return isinstance(b, np.ndarray) and a.dtype == b.dtype and np.array_equal(a, b)
-    if dataclasses.is_dataclass(a):
+    if isinstance(a, Message):
         return type(a) is type(b) and all(
-            _equal(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+            _equal(getattr(a, n), getattr(b, n)) for n in message_fields(a))
     if isinstance(a, dict):
         return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
     if isinstance(a, tuple | list):
@@ -124,7 +122,7 @@ def _action_map(**override: Any) -> bytes:
     ({"channel": 3}, "channel"),
     ({"ttl": True}, "ttl"),
     ({"ttl": ...}, "missing"),
-    ({"extra": 1}, "unexpected"),
+    ({"extra": 1}, "unknown field `extra`"),
     ({"_v": 99}, "version"),
 ])
 def test_wrong_field_types_are_named(override: dict[str, Any], error: str) -> None:

@@ -1,4 +1,6 @@
-"""The codec's generated fast decoders accept and reject exactly what the general checks do."""
+"""The msgspec decoder accepts and refuses exactly what the field checks it replaced did
+(``codec_oracle``), on random maps of every registered type, and never raises anything
+but ``CodecError``."""
 
 from __future__ import annotations
 
@@ -6,17 +8,18 @@ import os
 from typing import Any
 
 import msgpack
+from codec_oracle import Oracle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from eica_async.codec import Codec
 from eica_async.errors import CodecError
-from eica_async.messages import MessageRegistry
+from eica_async.messages import MessageRegistry, message_fields
 
 EXAMPLES = int(os.environ.get("EICA_HYPOTHESIS_EXAMPLES", "100"))
 REGISTRY = MessageRegistry.with_plugins()
 TYPES = sorted(c.type_id for c in REGISTRY)
-FIELDS = {c.type_id: list(c.__dataclass_fields__) for c in REGISTRY}  # type: ignore[attr-defined]
+FIELDS = {c.type_id: list(message_fields(c)) for c in REGISTRY}
 
 scalars = st.one_of(st.none(), st.booleans(), st.integers(-5, 5), st.floats(allow_nan=False),
                     st.text(max_size=3), st.binary(max_size=3))
@@ -37,6 +40,8 @@ def raw_maps(draw: st.DrawFn) -> dict[str, Any]:
         for name in names:
             if name in raw and isinstance(raw[name], int | float) and draw(st.booleans()):
                 raw[name] = float(raw[name])
+    if draw(st.integers(0, 10)) == 0:
+        raw["extra"] = 1
     return raw
 
 
@@ -49,23 +54,26 @@ def _outcome(fn: Any, arg: Any) -> tuple[str, Any]:
 
 @settings(max_examples=EXAMPLES, deadline=None)
 @given(raw_maps())
-def test_fast_and_general_paths_agree(raw: dict[str, Any]) -> None:
+def test_msgspec_and_the_old_checks_agree(raw: dict[str, Any]) -> None:
     codec = Codec(REGISTRY)
     data = msgpack.packb(raw, use_bin_type=True)
-    fast = _outcome(codec.decode, data)
-    general = _outcome(codec._build, msgpack.unpackb(data, raw=False))
-    assert fast[0] == general[0]
-    if fast[0] == "ok":
-        assert repr(fast[1]) == repr(general[1])
+    new = _outcome(codec.decode, data)
+    old = _outcome(Oracle(REGISTRY).build, msgpack.unpackb(data, raw=False))
+    assert new[0] == old[0], (new, old)
+    if new[0] == "ok":
+        assert repr(new[1]) == repr(old[1])
+        assert codec.decode(codec.encode(new[1])) == new[1]
     else:
-        assert fast[1] is general[1]
+        assert new[1] is old[1]
 
 
-def test_valid_payloads_take_the_fast_path() -> None:
-    from eica_async.messages import Action, Sample
+def test_a_payload_with_the_version_second_reads_as_before() -> None:
+    """Recordings before msgspec put ``_v`` right after ``_t``; keys' order means nothing."""
+    from eica_async.messages import Action
 
-    codec = Codec(REGISTRY)
-    for msg in (Sample(1.0, {"a": 0.5}), Action("head", {"yaw": 0.1}, "p", 0.5, 1.0, 0.2)):
-        raw = msgpack.unpackb(codec.encode(msg), raw=False)
-        codec.decode(codec.encode(msg))
-        assert codec._fast[msg.type_id](raw) == msg   # accepted without the general checks
+    data = msgpack.packb({"_t": "eica.Action", "_v": 1, "channel": "head",
+                          "command": {"yaw": 1}, "source": "p", "intentionality": 1,
+                          "stamp": 0.0, "ttl": 1.0})
+    msg = Codec(REGISTRY).decode(data)
+    assert msg == Action("head", {"yaw": 1.0}, "p", 1.0, 0.0, 1.0)
+    assert type(msg.command["yaw"]) is float and type(msg.intentionality) is float
