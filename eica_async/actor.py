@@ -11,9 +11,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from enum import StrEnum
-from typing import Any, ClassVar, Protocol, TypeVar
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
-import numpy as np
 import structlog
 
 from .bus import Bus, Overflow, Slot, Stream
@@ -22,6 +21,9 @@ from .errors import PermissionDenied
 from .messages import Action, Message, ReflexAction
 from .topics import ACTOR, Category, OptionalInput, Topic, category_of, intersects
 from .transport import Subscription
+
+if TYPE_CHECKING:
+    import numpy as np
 
 M = TypeVar("M", bound=Message)
 

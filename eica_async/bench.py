@@ -14,9 +14,8 @@ import anyio
 from . import runner
 from .bus import Overflow, Stream
 from .clock import Clock, RealClock, VirtualClock
-from .config import ActorSpec, IntegratorSpec, SwarmConfig, SwarmSpec
+from .config import ActorSpec, ChannelSpec, IntegratorSpec, SwarmConfig, SwarmSpec
 from .executer import Executer
-from .integrator import ChannelSpec
 from .kinds import MotorPlan, Process, Reflex
 from .messages import ReflexAction, Sample
 from .node import Node

@@ -17,6 +17,7 @@ import time
 from collections.abc import Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import anyio
 import structlog
@@ -26,11 +27,21 @@ from .argtypes import non_negative, positive
 from .config import SwarmConfig, TransportSpec, load_config
 from .errors import EicaError, EscalationError
 from .logs import configure_logging
-from .node import Node, actor_status, raise_if_refused
-from .registry import ComponentRegistry
-from .swarm import TraceWriter, make_node, open_trace
+
+if TYPE_CHECKING:
+    from .node import Node
+    from .registry import ComponentRegistry
+    from .swarm import TraceWriter
 
 log = structlog.get_logger("eica.cli")
+
+
+def _components() -> ComponentRegistry:
+    """Every component kind, for a command that loads a config (``eica router`` does not:
+    the registry imports the actor base, the integrator and numpy)."""
+    from .registry import ComponentRegistry
+
+    return ComponentRegistry.with_plugins()
 
 
 def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
@@ -202,7 +213,7 @@ def _command_of(argv: Sequence[str]) -> str | None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    registry = ComponentRegistry.with_plugins()
+    registry = _components()
     config = load_config(args.config, registry)
     virtual = True if args.virtual else None
     if (args.virtual or config.clock.mode == "virtual") and args.duration is None:
@@ -236,6 +247,8 @@ def in_one_process_if_virtual(config: SwarmConfig, virtual_flag: bool,
 async def _run_node(config: object, registry: ComponentRegistry, virtual: bool | None,
                     args: argparse.Namespace) -> int:
     from .config import SwarmConfig
+    from .node import raise_if_refused
+    from .swarm import TraceWriter, make_node, open_trace
 
     assert isinstance(config, SwarmConfig)
     node = make_node(config, virtual=virtual, group=args.group, registry=registry)
@@ -259,6 +272,8 @@ async def _run_node(config: object, registry: ComponentRegistry, virtual: bool |
 
 
 def status_line(node: Node, t0: float) -> str:
+    from .node import actor_status
+
     """What a real-time run is doing, in one line: its time, its actors and their health."""
     rows = [actor_status(node, h) for h in list(node.handles.values())]
     ticks = sum(r.ticks for r in rows)
@@ -300,7 +315,7 @@ def _print_result(node: object) -> bool:
 def cmd_node(args: argparse.Namespace) -> int:
     if args.die_with_parent is not None:
         runner.die_with_parent(args.die_with_parent)
-    registry = ComponentRegistry.with_plugins()
+    registry = _components()
     config = load_config(args.config, registry)
     if args.group not in config.groups:
         raise EicaError(f"{args.config}: no group {args.group!r} (groups: {config.groups})")
@@ -325,6 +340,7 @@ async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
                      args: argparse.Namespace) -> int:
     from .clock import FollowedClock, RealClock
     from .follow import ClockFollower
+    from .swarm import TraceWriter, make_node, open_trace
 
     clock = FollowedClock() if args.follow_clock else RealClock(args.clock_origin)
     node = make_node(config, virtual=False, group=args.group, registry=registry, clock=clock)
@@ -388,7 +404,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     from .launch import RUN_ENDED_EXIT, Child, launch, router_argv
 
-    config = load_config(args.config, ComponentRegistry.with_plugins())
+    config = load_config(args.config, _components())
     if config.transport.kind == "inproc":
         raise EicaError(f"{args.config}: transport.kind is 'inproc'; launching groups as "
                         "processes needs a transport that crosses processes ('zenoh')")
@@ -441,7 +457,7 @@ def cmd_status(args: argparse.Namespace) -> int:
     from .status import census, render
     from .swarm import make_transport
 
-    config = load_config(args.config, ComponentRegistry.with_plugins())
+    config = load_config(args.config, _components())
     transport = make_transport(config, Codec(MessageRegistry.with_plugins()))
 
     async def main() -> list[dict[str, object]]:
@@ -471,7 +487,7 @@ FOXGLOVE_JSON_DEFAULT = ("state", "percept", "trace", "command", "reflex")
 def cmd_params(args: argparse.Namespace) -> int:
     from .paramref import reference
 
-    registry = ComponentRegistry.with_plugins()
+    registry = _components()
     unknown = [k for k in args.kinds if registry.get(k) is None]
     if unknown:
         raise EicaError(f"no component kind {unknown[0]!r}; known: {', '.join(registry.names())}")
@@ -487,7 +503,7 @@ def cmd_record(args: argparse.Namespace) -> int:
         raise EicaError(f"--out {args.out}: is a directory; give the path of a file")
     if os.path.exists(args.out) and not args.overwrite:
         raise EicaError(f"{args.out} exists: give another --out, or --overwrite to replace it")
-    registry = ComponentRegistry.with_plugins()
+    registry = _components()
     config = load_config(args.config, registry)
     json_topics: list[str] = []
     if args.foxglove_json is not None:
@@ -570,7 +586,7 @@ def _failed_name(out: str) -> str:
 def cmd_replay(args: argparse.Namespace) -> int:
     from .sessions import Replayed, diff_report, equivalent, identical, replay
 
-    registry = ComponentRegistry.with_plugins()
+    registry = _components()
     config = load_config(args.config, registry)
     virtual = args.speed is None
     if args.group is not None and virtual:

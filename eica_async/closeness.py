@@ -12,12 +12,14 @@ not a float (type, field, integer, string, flag, array shape, which values are N
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from .messages import Message, message_fields
+
+if TYPE_CHECKING:
+    import numpy as np
 
 
 def difference(a: Any, b: Any) -> float | None:
@@ -27,7 +29,8 @@ def difference(a: Any, b: Any) -> float | None:
         return None
     if isinstance(a, float):
         return _floats(a, b)
-    if isinstance(a, np.ndarray):
+    numpy = sys.modules.get("numpy")  # an array exists only once numpy is imported
+    if numpy is not None and isinstance(a, numpy.ndarray):
         return _arrays(a, b)
     if isinstance(a, Message):
         return _all([difference(getattr(a, n), getattr(b, n)) for n in message_fields(a)])
@@ -51,6 +54,8 @@ def _floats(a: float, b: float) -> float | None:
 
 
 def _arrays(a: np.ndarray, b: np.ndarray) -> float | None:
+    import numpy as np
+
     if a.shape != b.shape or a.dtype != b.dtype:
         return None
     if a.dtype.kind != "f":

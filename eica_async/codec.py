@@ -15,14 +15,17 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import sys
 import typing
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import msgspec
-import numpy as np
 
 from .errors import CodecError, MessageTooLarge, UnknownMessageType
 from .messages import VERSION_FIELD, Message, MessageRegistry
+
+if TYPE_CHECKING:
+    import numpy as np
 
 NDARRAY_EXT = 1
 
@@ -110,7 +113,7 @@ class Codec:
             raise CodecError(f"an array of {len(data)} bytes > {self.limits.max_array_bytes}")
         try:
             dtype, shape, buf = _decode_ext_header(data)
-            return np.frombuffer(buf, _dtype(dtype)).reshape(shape).copy()
+            return _numpy().frombuffer(buf, _dtype(dtype)).reshape(shape).copy()
         except CodecError:
             raise
         except Exception as exc:
@@ -122,10 +125,18 @@ _decode_ext_header = msgspec.msgpack.Decoder(_ExtHeader).decode
 _encode_ext_header = msgspec.msgpack.Encoder().encode
 
 
+@functools.cache
+def _numpy() -> Any:
+    """numpy, imported with the first array (a node that sends none never loads it)."""
+    import numpy
+
+    return numpy
+
+
 @functools.lru_cache(maxsize=64)  # names come from payloads: the memo stays small
 def _dtype(name: str) -> np.dtype[Any]:
     """The array's dtype, checked once per name (arrays of markers come at 460 Hz)."""
-    dt = np.dtype(name)
+    dt: np.dtype[Any] = _numpy().dtype(name)
     if name[1:2] == "O" or dt.hasobject:
         raise CodecError("object arrays are not allowed")
     return dt
@@ -133,6 +144,9 @@ def _dtype(name: str) -> np.dtype[Any]:
 
 def _encode_hook(obj: Any) -> Any:
     """What msgspec cannot encode itself: numpy arrays (ext 1) and numpy scalars."""
+    np = sys.modules.get("numpy")  # without numpy imported there is no array to encode
+    if np is None:
+        raise TypeError(f"cannot encode {type(obj).__name__}")
     if isinstance(obj, np.ndarray):
         if obj.dtype.hasobject:
             raise TypeError("object arrays cannot be encoded")

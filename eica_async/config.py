@@ -12,11 +12,22 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from .errors import ConfigError, require
-from .integrator import ChannelSpec
 from .schema import build
 
 if TYPE_CHECKING:  # the registry's replay kind reads configs: no import circle
     from .registry import ComponentRegistry
+
+
+Mode = Literal["select", "blend"]
+
+
+# The integrator's per-channel spec lives here, not with the integrator: loading a
+# config (the launcher, the router) must not import the actor machinery.
+@dataclasses.dataclass(frozen=True, slots=True)
+class ChannelSpec:
+    mode: Mode = "select"
+    #: command keys that are angles in radians, averaged on the circle when blending
+    angles: tuple[str, ...] = ()
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

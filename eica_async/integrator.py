@@ -14,22 +14,14 @@ import dataclasses
 import math
 import operator
 from collections.abc import Iterable
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 from .actor import Actor, InputPort, Kind
 from .bus import Overflow
+from .config import ChannelSpec, Mode
 from .messages import Action, ChannelCommand, Command, IntegratorTrace, TraceEntry
 from .topics import ACTIONS, TRACES, Category, Topic, optional
 from .topics import channel as command_channel
-
-Mode = Literal["select", "blend"]
-
-
-@dataclasses.dataclass(frozen=True, slots=True)
-class ChannelSpec:
-    mode: Mode = "select"
-    #: command keys that are angles in radians, averaged on the circle when blending
-    angles: tuple[str, ...] = ()
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

@@ -24,6 +24,7 @@ from typing import Any
 from .actor import Actor
 from .config import (
     ActorSpec,
+    ChannelSpec,
     ClockSpec,
     IntegratorSpec,
     SchedulingSpec,
@@ -31,7 +32,6 @@ from .config import (
     SwarmSpec,
     TransportSpec,
 )
-from .integrator import ChannelSpec
 from .registry import ComponentRegistry
 
 #: the project's own packages: kinds installed from elsewhere are their authors' to document

@@ -15,8 +15,6 @@ import math
 from collections import defaultdict
 from typing import TYPE_CHECKING, Any, ClassVar
 
-import numpy as np
-
 from .closeness import difference
 from .codec import Codec
 from .config import ActorSpec, SwarmConfig
@@ -25,6 +23,8 @@ from .messages import Message
 from .topics import intersects
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from .recording import Entry  # only named in annotations: a node loads no MCAP code
     from .registry import ComponentRegistry
 
@@ -161,6 +161,8 @@ def _float_difference(a: list[Entry], b: list[Entry], pairs: list[tuple[Entry, E
 
 def _angles(d: TopicDiff, pairs: list[tuple[Entry, Entry]], codec: Codec) -> None:
     """For head-like topics: the angle between recorded and replayed directions over time."""
+    import numpy as np
+
     series = []
     for x, y in pairs:
         u, v = direction(codec.decode(x.data)), direction(codec.decode(y.data))
@@ -175,6 +177,8 @@ def _angles(d: TopicDiff, pairs: list[tuple[Entry, Entry]], codec: Codec) -> Non
 
 def direction(msg: Message) -> np.ndarray | None:
     """A line of sight carried by a message: a ``direction`` field, or yaw/pitch in a command."""
+    import numpy as np
+
     value = getattr(msg, "direction", None)
     if value is not None:
         arr = np.asarray(value, dtype=float)

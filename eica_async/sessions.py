@@ -22,7 +22,7 @@ import structlog
 from .clock import FollowedClock, RealClock
 from .codec import Codec
 from .config import SwarmConfig
-from .errors import ClosedError, TransportError
+from .errors import ClosedError, CodecError, TransportError
 from .follow import publish_ticks
 from .messages import MessageRegistry
 from .node import raise_if_refused
@@ -163,8 +163,23 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
     else:
         collector = await _run_followed(node, codec, speed, duration, clock_period_s, keys)
     collector.close()
-    recorded = [e for e in entries if e.key not in keys]
+    recorded = canonical([e for e in entries if e.key not in keys], codec)
     return Replayed(recorded, collector.entries, len(inputs), duration, meta)
+
+
+def canonical(entries: list[Entry], codec: Codec) -> list[Entry]:
+    """The entries with each payload as this codec encodes its message, so that outputs
+    compare as bytes with a recording made by an older encoder (before msgspec, ``_v`` came
+    second in the map: same message, other bytes). The round trip is exact (floats and
+    arrays bit for bit); a payload this codec cannot read is kept as it was."""
+    out = []
+    for e in entries:
+        try:
+            data = codec.encode(codec.decode(e.data))
+        except CodecError:
+            data = e.data
+        out.append(e if data == e.data else e._replace(data=data))
+    return out
 
 
 async def _run_followed(node: Any, codec: Codec, speed: float, duration: float,
