@@ -60,6 +60,25 @@ class NoParams:
     """For actors that take no parameters."""
 
 
+class SeededRng:
+    """``numpy.random.default_rng(seed)``, made on first use: importing numpy's random
+    module is a fifth of a node's start, and most actors never draw a number."""
+
+    __slots__ = ("_rng", "_seed")
+
+    def __init__(self, seed: object) -> None:
+        self._seed: Any = seed
+        self._rng: Any = None
+
+    def __getattr__(self, name: str) -> Any:
+        rng = self._rng
+        if rng is None:
+            import numpy as np
+
+            rng = self._rng = np.random.default_rng(self._seed)
+        return getattr(rng, name)
+
+
 @dataclasses.dataclass(slots=True)
 class ActorContext:
     """What a node gives an actor: its name, the clock, the bus, randomness, a way to wake."""
@@ -69,7 +88,7 @@ class ActorContext:
     group: str
     clock: Clock
     bus: Bus
-    rng: np.random.Generator
+    rng: np.random.Generator  # a SeededRng in a node: the same numbers, made on first use
     wake: Callable[[], None]
     stats: dict[str, int] = dataclasses.field(default_factory=dict)
     #: ends the whole run with a result (the node's ``end_run``); None outside a node

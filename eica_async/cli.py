@@ -15,7 +15,6 @@ import os
 import sys
 import time
 from collections.abc import Sequence
-from importlib.metadata import entry_points
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -27,6 +26,7 @@ from .argtypes import non_negative, positive
 from .config import SwarmConfig, TransportSpec, load_config
 from .errors import EicaError, EscalationError
 from .logs import configure_logging
+from .plugins import of as plugin_entries
 
 if TYPE_CHECKING:
     from .node import Node
@@ -175,13 +175,13 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     core.add_argument("--json", action="store_true")
     core.add_argument("--seconds", type=positive, default=10.0, help="timer measurement length")
     core.set_defaults(func=cmd_bench_core)
-    for ep in entry_points(group="eica.benches"):
+    for ep in plugin_entries("eica.benches"):
         suite = bench_sub.add_parser(ep.name, help=f"benchmark: {ep.value}")
         suite.add_argument("--json", action="store_true")
         suite.set_defaults(func=cmd_bench_plugin, bench=ep)
 
     if plugins is not False:
-        for ep in entry_points(group="eica.commands"):
+        for ep in plugin_entries("eica.commands"):
             if plugins is True or ep.name == plugins:
                 ep.load()(sub)
     return parser
@@ -196,7 +196,7 @@ def _plugins_for(command: str | None) -> bool | str:
     a mistyped command: argparse lists every command)."""
     if command in BUILTIN_COMMANDS:
         return False
-    if command is not None and command in {ep.name for ep in entry_points(group="eica.commands")}:
+    if command is not None and command in {ep.name for ep in plugin_entries("eica.commands")}:
         return command
     return True
 

@@ -20,12 +20,15 @@ import typing
 from typing import TYPE_CHECKING, Any
 
 import msgspec
+import structlog
 
 from .errors import CodecError, MessageTooLarge, UnknownMessageType
 from .messages import VERSION_FIELD, Message, MessageRegistry
 
 if TYPE_CHECKING:
     import numpy as np
+
+log = structlog.get_logger(__name__)
 
 NDARRAY_EXT = 1
 
@@ -51,6 +54,8 @@ class Codec:
         self._encoder = msgspec.msgpack.Encoder(enc_hook=_encode_hook)
         self._decoder: msgspec.msgpack.Decoder[Any] | None = None
         self._revision = -1  # the registry's revision the decoder was made for
+        self._types: frozenset[type[Message]] = frozenset()  # what the decoder holds
+        self._full = False  # it holds the types with arrays too (numpy is imported)
 
     # --- encoding ------------------------------------------------------------
     def encode(self, msg: Message) -> bytes:
@@ -70,23 +75,47 @@ class Codec:
         if decoder is None or self._revision != self.registry.revision:
             decoder = self._make_decoder()
         try:
-            msg: Message = decoder.decode(data)
+            msg: Any = decoder.decode(data)
+            if type(msg) is not _NoMessage:
+                return msg  # type: ignore[no-any-return]
+            refused = msgspec.ValidationError("no message type is loaded")
         except CodecError:
             raise
         except msgspec.ValidationError as exc:
-            raise self._explain(data, exc) from None
+            refused = exc
         except Exception as exc:  # DecodeError, RecursionError...: a malformed payload
             raise CodecError(f"malformed msgpack: {type(exc).__name__}: {exc}") from None
-        return msg
+        # Maybe a type the decoder does not hold yet: an application's (its entry point is
+        # loaded on first sight) or one with arrays, left out until numpy is imported.
+        if self._widen(data):
+            return self.decode(data)
+        raise self._explain(data, refused) from None
 
-    def _make_decoder(self) -> msgspec.msgpack.Decoder[Any]:
-        types = tuple(self.registry)
-        if not types:
-            raise UnknownMessageType("this codec's registry knows no message type")
-        target: Any = types[0] if len(types) == 1 else typing.Union[types]  # noqa: UP007
+    def _make_decoder(self, full: bool = False) -> msgspec.msgpack.Decoder[Any]:
+        self._full = full = full or self._full or "numpy" in sys.modules
+        types = self.registry.loaded()
+        if not full:
+            types = tuple(t for t in types if not _has_arrays(t))
+        self._types = frozenset(types)
+        target: Any = _NoMessage if not types else types[0] if len(types) == 1 else \
+            typing.Union[types]  # noqa: UP007
         self._decoder = msgspec.msgpack.Decoder(target, ext_hook=self._decode_ext)
         self._revision = self.registry.revision
         return self._decoder
+
+    def _widen(self, data: bytes | bytearray | memoryview) -> bool:
+        """Whether the payload's type was missing from the decoder and now is in it."""
+        try:
+            raw = msgspec.msgpack.decode(data, ext_hook=self._decode_ext)
+            type_id = raw.get("_t") if isinstance(raw, dict) else None
+            cls = self.registry.get(type_id) if isinstance(type_id, str) else None
+        except Exception:  # a malformed payload, or an application that fails to load
+            log.warning("codec.cannot_widen", exc_info=True)
+            return False
+        if cls is None or cls in self._types:
+            return False
+        self._make_decoder(full=True)
+        return cls in self._types
 
     def _explain(self, data: bytes | bytearray | memoryview, exc: Exception) -> CodecError:
         """The refusal of a payload the typed decoder did not accept, said plainly (this
@@ -118,6 +147,15 @@ class Codec:
             raise
         except Exception as exc:
             raise CodecError(f"bad ndarray ext: {exc}") from exc
+
+
+class _NoMessage(msgspec.Struct, tag_field="_t", tag="", forbid_unknown_fields=True):
+    """What a codec whose registry has no type loaded yet decodes (nothing valid)."""
+
+
+def _has_arrays(cls: type[Message]) -> bool:
+    """Whether a field of ``cls`` is written as an array (resolving it imports numpy)."""
+    return any("ndarray" in str(hint) for hint in vars(cls).get("__annotations__", {}).values())
 
 
 _ExtHeader = tuple[str, tuple[int, ...], memoryview]  # the view reads the payload in place

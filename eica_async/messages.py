@@ -323,10 +323,17 @@ CORE_MESSAGES: tuple[type[Message], ...] = (
 
 
 class MessageRegistry:
-    """Which message types a node knows, by type id."""
+    """Which message types a node knows, by type id.
+
+    ``with_plugins`` adds the ``eica.messages`` entry points unloaded: each is imported
+    when a type id it may hold is first looked up (the one named like the id's prefix,
+    "gaze.HeadPose" -> "gaze", then all), or when the registry is iterated. A node
+    imports only the applications whose messages it meets (a gaze package brings numpy).
+    """
 
     def __init__(self, types: Iterable[type[Message]] = CORE_MESSAGES) -> None:
         self._by_id: dict[str, type[Message]] = {}
+        self._unloaded: dict[str, Any] = {}  # entry point name -> entry point
         self.revision = 0  # counts additions: a codec rebuilds its decoder when it moved
         for cls in types:
             self.add(cls)
@@ -342,21 +349,42 @@ class MessageRegistry:
             self.revision += 1
 
     def get(self, type_id: str) -> type[Message] | None:
-        return self._by_id.get(type_id)
+        cls = self._by_id.get(type_id)
+        if cls is None and self._unloaded:
+            self._load(self._unloaded.get(type_id.partition(".")[0]))
+            cls = self._by_id.get(type_id)
+            if cls is None:
+                self._load_all()
+                cls = self._by_id.get(type_id)
+        return cls
+
+    def loaded(self) -> tuple[type[Message], ...]:
+        """The types known so far, without loading any entry point."""
+        return tuple(self._by_id.values())
+
+    def _load(self, ep: Any) -> None:
+        if ep is None or self._unloaded.pop(ep.name, None) is None:
+            return
+        for extra in ep.load():
+            self.add(extra)
+
+    def _load_all(self) -> None:
+        for ep in list(self._unloaded.values()):
+            self._load(ep)
 
     def __iter__(self) -> Any:
+        self._load_all()
         return iter(self._by_id.values())
 
     def __len__(self) -> int:
+        self._load_all()
         return len(self._by_id)
 
     @classmethod
     def with_plugins(cls) -> MessageRegistry:
         """Core types plus every tuple listed under the ``eica.messages`` entry point."""
-        from importlib.metadata import entry_points
+        from . import plugins
 
         registry = cls()
-        for ep in entry_points(group="eica.messages"):
-            for extra in ep.load():
-                registry.add(extra)
+        registry._unloaded = {ep.name: ep for ep in plugins.of("eica.messages")}
         return registry

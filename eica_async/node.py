@@ -15,14 +15,13 @@ import dataclasses
 import math
 import time
 import zlib
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import anyio
-import numpy as np
 import structlog
 from anyio.abc import TaskStatus
 
-from .actor import ActorContext, Kind
+from .actor import ActorContext, Kind, SeededRng
 from .attention import Ticking
 from .bus import Bus, Stream
 from .clock import Clock, VirtualClock
@@ -55,6 +54,9 @@ from .scheduler import RealScheduler, Scheduler, VirtualScheduler
 from .supervision import Handle, Supervisor, close_inputs
 from .topics import STATUS, Category, Topic
 from .transport import Transport
+
+if TYPE_CHECKING:
+    import numpy as np
 
 log = structlog.get_logger("eica.node")
 
@@ -181,7 +183,7 @@ class Node:
         seed = [self.config.swarm.seed, zlib.crc32(spec.name.encode())]
         integ = self.config.integrator
         ctx = ActorContext(spec.name, self.name, spec.group, self.clock, self.bus,
-                           np.random.default_rng(seed), lambda: None,
+                           cast("np.random.Generator", SeededRng(seed)), lambda: None,
                            commander=integ.name if integ is not None else "integrator")
         actor = cls(ctx, params)
         if isinstance(actor, MotorPlan):

@@ -8,9 +8,9 @@ class path that arrives in a message or a config is ever imported.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from importlib.metadata import entry_points
 from typing import Any
 
+from . import plugins
 from .actor import Actor
 from .errors import ConfigError
 from .integrator import ActionIntegrator
@@ -77,5 +77,5 @@ class ComponentRegistry:
         """Core kinds plus those of every ``eica.components`` entry point, each loaded when a
         kind is first looked up (importing an application can take a second)."""
         registry = cls()
-        registry._unloaded = {ep.name: ep for ep in entry_points(group="eica.components")}
+        registry._unloaded = {ep.name: ep for ep in plugins.of("eica.components")}
         return registry

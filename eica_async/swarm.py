@@ -7,10 +7,10 @@ so a swarm runs the same way whoever starts it.
 from __future__ import annotations
 
 import json
-from importlib.metadata import entry_points
 from pathlib import Path
 from typing import IO, Any
 
+from . import plugins
 from .clock import Clock, RealClock, VirtualClock
 from .codec import Codec
 from .config import SwarmConfig
@@ -23,7 +23,7 @@ from .transport import Transport
 
 def make_transport(config: SwarmConfig, codec: Codec) -> Transport:
     spec = config.transport
-    for ep in entry_points(group="eica.transports"):
+    for ep in plugins.of("eica.transports"):
         if ep.name == spec.kind:
             cls = ep.load()
             if spec.kind == "inproc":

@@ -141,3 +141,55 @@ def test_oversized_payload() -> None:
     codec = Codec(limits=Limits(max_bytes=1000))
     with pytest.raises(MessageTooLarge):
         codec.decode(b"\x00" * 1001)
+
+
+def test_an_application_type_loads_on_first_sight() -> None:
+    from actors.gaze.messages import Flag
+
+    registry = MessageRegistry.with_plugins()
+    assert Flag not in registry.loaded()  # the gaze entry point is not loaded yet
+    back = Codec(registry).decode(Codec(REGISTRY).encode(Flag(1.0, True, 0.5)))
+    assert back == Flag(1.0, True, 0.5) and Flag in registry.loaded()
+
+
+_NO_ARRAYS = """
+import sys
+from eica_async.codec import Codec
+from eica_async.messages import Action, MessageRegistry
+codec = Codec(MessageRegistry.with_plugins())
+msg = Action("head", {"yaw": 0.5}, "plan", 0.7, 1.0, 0.2)
+assert codec.decode(codec.encode(msg)) == msg
+print("numpy" in sys.modules)
+back = codec.decode(bytes.fromhex(sys.argv[1]))
+print("numpy" in sys.modules, type(back).__name__, back.data.tolist())
+"""
+
+
+def test_a_process_that_meets_no_array_never_imports_numpy() -> None:
+    """numpy is a fifth of a node's start: it comes with the first array, not before."""
+    import subprocess
+    import sys
+
+    from eica_async.messages import ArraySample
+
+    arrays = Codec().encode(ArraySample(1.0, np.arange(3.0)))
+    done = subprocess.run([sys.executable, "-c", _NO_ARRAYS, arrays.hex()],
+                          capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.split("\n")[:2] == ["False", "True ArraySample [0.0, 1.0, 2.0]"]
+
+
+def test_message_classes_are_frozen_structs_with_the_declared_fields() -> None:
+    msg = Action("head", {"yaw": 0.5}, "plan", 0.7, 1.0, 0.2)
+    assert message_fields(Action) == ("channel", "command", "source", "intentionality",
+                                      "stamp", "ttl")
+    assert msg == Action(channel="head", command={"yaw": 0.5}, source="plan",
+                         intentionality=0.7, stamp=1.0, ttl=0.2)
+    assert isinstance(msg, Message) and Action.type_id == "eica.Action"
+    with pytest.raises(AttributeError):
+        msg.channel = "eyes"  # type: ignore[misc]
+    with pytest.raises(TypeError, match="version"):
+        from eica_async import message
+
+        @message("test.Bad")
+        class Bad(Message):
+            _v: int
