@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from eica_async import Codec, CodecError, MessageRegistry, MessageTooLarge, UnknownMessageType
-from eica_async.messages import Action, Message, message_fields
+from eica_async.messages import Action, Message, message, message_fields
 
 REGISTRY = MessageRegistry.with_plugins()
 
@@ -187,9 +187,9 @@ def test_message_classes_are_frozen_structs_with_the_declared_fields() -> None:
     assert isinstance(msg, Message) and Action.type_id == "eica.Action"
     with pytest.raises(AttributeError):
         msg.channel = "eyes"  # type: ignore[misc]
-    with pytest.raises(TypeError, match="version"):
-        from eica_async import message
 
-        @message("test.Bad")
-        class Bad(Message):
-            _v: int
+    class Bad(Message):
+        _v: int
+
+    with pytest.raises(TypeError, match="version"):
+        message("test.Bad")(Bad)
