@@ -88,6 +88,7 @@ _WHERE = {
     "integrate": "integrator",
     "load_config": "config",
     "message": "messages",
+    "message_fields": "messages",
     "optional": "topics",
 }
 
@@ -133,6 +134,7 @@ if _typing.TYPE_CHECKING:
         ShiftIntentionality,
         TraceEntry,
         message,
+        message_fields,
     )
     from .node import Node
     from .paths import ConfigPath, FileOrName
@@ -209,6 +211,7 @@ __all__ = [
     "integrate",
     "load_config",
     "message",
+    "message_fields",
     "optional",
 ]
 
