@@ -211,8 +211,8 @@ class GazeInference:
     def _set_offset(self, start: np.ndarray, h: np.ndarray) -> None:
         p = self.params
         turn = _angle(start, h)
-        axis = np.cross(start, h)
-        norm = float(np.linalg.norm(axis))
+        axis = _cross(start, h)
+        norm = _norm(axis)
         if norm < 1e-9:
             return
         self._axis = axis / norm
@@ -233,13 +233,28 @@ class GazeInference:
 
 def index_tips(frames: list[MarkerFrame]) -> list[Vec]:
     """The index tips seen in `frames`, each the mean of its valid samples."""
-    out: list[Vec] = []
-    for i in (L_INDEX, R_INDEX):
-        seen = [f.positions[i] for f in frames if f.valid[i]]
-        if seen:
-            x, y, z = np.mean(np.asarray(seen, dtype=np.float64), axis=0).tolist()
-            out.append((x, y, z))
-    return out
+    # plain floats, summed in frame order as np.mean(axis=0) does (the same bits): numpy's
+    # per-call overhead on 2 rows of ~23 frames was a third of Gaze-Map's step
+    sums: list[list[float] | None] = [None, None]
+    counts = [0, 0]
+    for f in frames:
+        ok = f.valid[L_INDEX:R_INDEX + 1].tolist()
+        if not (ok[0] or ok[1]):
+            continue
+        rows = f.positions[L_INDEX:R_INDEX + 1].tolist()
+        for k in (0, 1):
+            if ok[k]:
+                x, y, z = rows[k]
+                acc = sums[k]
+                if acc is None:
+                    sums[k] = [x, y, z]
+                else:
+                    acc[0] += x
+                    acc[1] += y
+                    acc[2] += z
+                counts[k] += 1
+    return [(acc[0] / n, acc[1] / n, acc[2] / n)
+            for acc, n in zip(sums, counts, strict=True) if acc is not None]
 
 
 def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
@@ -287,8 +302,8 @@ def _arc_focus(position: Any, head: Any, est: np.ndarray, targets: Any, toleranc
     a = _unit(np.asarray(head, dtype=np.float64))
     b = _unit(est)
     span = _angle(a, b)
-    n = np.cross(a, b)
-    nn = float(np.linalg.norm(n))
+    n = _cross(a, b)
+    nn = _norm(n)
     if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or nn < 1e-9:
         return otherwise
     n /= nn
@@ -353,16 +368,39 @@ class AttentionMapProcess(GazeMapProcess):
                               p.attention, p.focus, human.direction)
 
 
+# The helpers below are 3-vector arithmetic in plain floats: numpy's per-call overhead on
+# a 3-array (np.cross alone ~10 us) was most of Gaze-Map's step (docs/decisions/0211).
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    return v / n if n > 0.0 else np.full(3, math.nan)
+    x, y, z = v.tolist()
+    n = math.sqrt(x * x + y * y + z * z)
+    return np.array((x / n, y / n, z / n)) if n > 0.0 else np.full(3, math.nan)
+
+
+def _norm(v: np.ndarray) -> float:
+    x, y, z = v.tolist()
+    return math.sqrt(x * x + y * y + z * z)
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    return math.acos(min(1.0, max(-1.0, float(np.dot(a, b)))))
+    ax, ay, az = a.tolist()
+    bx, by, bz = b.tolist()
+    return math.acos(min(1.0, max(-1.0, ax * bx + ay * by + az * bz)))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ax, ay, az = a.tolist()
+    bx, by, bz = b.tolist()
+    return np.array((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx))
 
 
 def _rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     """Rodrigues: v turned by `angle` about unit `axis`."""
     c, s = math.cos(angle), math.sin(angle)
-    return np.asarray(v * c + np.cross(axis, v) * s + axis * float(np.dot(axis, v)) * (1 - c))
+    vx, vy, vz = v.tolist()
+    kx, ky, kz = axis.tolist()
+    d, q = kx * vx + ky * vy + kz * vz, 1 - c  # numpy's order: ((k * d) * q)
+    return np.array((vx * c + (ky * vz - kz * vy) * s + kx * d * q,
+                     vy * c + (kz * vx - kx * vz) * s + ky * d * q,
+                     vz * c + (kx * vy - ky * vx) * s + kz * d * q))
