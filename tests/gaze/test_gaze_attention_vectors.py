@@ -9,6 +9,7 @@ import math
 from typing import Any
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -67,10 +68,13 @@ def test_rotate_is_rodrigues_as_numpy_did_it(v: np.ndarray, axis: np.ndarray, an
                                              ) -> None:
     with np.errstate(invalid="ignore", over="ignore"):
         k = oracle.unit(axis)
+        if math.isinf(ang):  # math.cos(inf) raises in both; the callers pass finite angles
+            for rot in (oracle.rotate, attention._rotate):
+                with pytest.raises(ValueError, match="math domain error"):
+                    rot(v, k, ang)
+            return
         want = oracle.rotate(v, k, ang)
-        got = attention._rotate(v, k, ang) if math.isfinite(ang) else None
-    if got is None:
-        return  # math.cos(inf) raises in both; the callers pass finite angles
+        got = attention._rotate(v, k, ang)
     scale = 1.0 + float(np.abs(v).max()) if np.isfinite(v).all() else 1.0
     assert got.shape == (3,) and _close(got / scale, want / scale)
 
