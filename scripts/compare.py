@@ -4,6 +4,11 @@ medians, and the ratio of each figure (this tree over the base).
 
     python3 scripts/compare.py gaze --base 4d1755a --runs 3
     python3 scripts/compare.py replay --base main --base-dir /work/wt/base
+    python3 scripts/compare.py levels --base 4d1755a --base-dir /work/wt/base
+
+``levels`` is not a bench: it times ``eica evaluate --levels --jobs 2`` (the six noise-free
+runs) in each tree and reads Table I's means off its last line (``wall_s`` is the command's
+wall time, ``report_wall_s`` the report's own figure for its runs).
 
 The base commit is checked out in a git worktree (``--base-dir``, default a temporary one)
 with its own venv, built by ``pip install -e .`` as the README says (the first build of the
@@ -15,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import statistics
 import subprocess
 import sys
@@ -69,9 +75,31 @@ def bench(tree: Path, venv: Path, name: str, extra: list[str], timeout: float
     return numbers(json.loads(out.strip().splitlines()[-1]))
 
 
+_TABLE = re.compile(r"in ([0-9.]+) s; mutual gaze ([0-9.]+)% .*toward instructor ([0-9.]+)% .*"
+                    r"mutual attention ([0-9.]+)%")
+
+
+def levels(tree: Path, venv: Path, extra: list[str], timeout: float) -> dict[str, float]:
+    """Wall time and Table I means of ``eica evaluate --levels`` (noise-free runs only)."""
+    with tempfile.TemporaryDirectory(prefix="eica-levels-") as out:
+        t0 = time.perf_counter()
+        done = subprocess.run(
+            [str(venv / "bin" / "eica"), "evaluate", "--levels", "--jobs", "2", "--no-progress",
+             "--out", out, *extra], cwd=tree, capture_output=True, text=True, timeout=timeout,
+            check=False)
+        wall = time.perf_counter() - t0
+    found = _TABLE.search(done.stdout)
+    if done.returncode != 0 or found is None:
+        raise SystemExit(f"compare: eica evaluate --levels (in {tree}) failed: "
+                         f"{(done.stderr or done.stdout).strip()[-2000:]}")
+    run_s, mg, toward, ma = (float(x) for x in found.groups())
+    return {"wall_s": wall, "report_wall_s": run_s, "mutual_gaze_mean": mg,
+            "gaze_toward_instructor_mean": toward, "mutual_attention_mean": ma}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("bench", help="the eica bench to run (gaze, replay, bus, ...)")
+    ap.add_argument("bench", help="the eica bench to run (gaze, replay, bus, ...), or levels")
     ap.add_argument("--base", default="main", help="commit to compare with (default main)")
     ap.add_argument("--base-dir", type=Path, help="worktree of the base to make or reuse")
     ap.add_argument("--venv", type=Path, default=REPO / ".venv", help="this tree's venv")
@@ -87,7 +115,9 @@ def main() -> None:
         # alternating, base first then this tree, so a load that drifts hits both alike
         for label, tree, venv in (("base", base, base / ".venv"), ("this", REPO, args.venv)):
             t0 = time.monotonic()
-            runs[label].append(bench(tree, venv, args.bench, args.extra, args.timeout))
+            runs[label].append(levels(tree, venv, args.extra, args.timeout)
+                               if args.bench == "levels" else
+                               bench(tree, venv, args.bench, args.extra, args.timeout))
             print(f"compare: run {i + 1}/{args.runs} {label}: {time.monotonic() - t0:.0f} s",
                   file=sys.stderr)
     med = {label: {k: statistics.median(r[k] for r in rs) for k in rs[0]}
