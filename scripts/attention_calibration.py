@@ -10,6 +10,12 @@ target ("away" glances left out). Calibration seeds only (configs/evaluation.tom
 
     python scripts/attention_calibration.py record --seeds 1 2 3 4 --levels 0 0.25 --out DIR
     python scripts/attention_calibration.py sweep DIR --set min_move_per_noise=0,1,2
+    python scripts/attention_calibration.py diagnose --seeds 1 2 3 4 --levels 0 0.25
+
+`diagnose` runs the whole swarm and says, for the time the explainer truly looks at an
+object, where mutual attention is lost: the robot at his face, the focus off the object, the
+map not on it (or too weak for Mutual-Attention), the speech condition, or the plans not
+following (docs/decisions/0112).
 """
 
 from __future__ import annotations
@@ -47,7 +53,6 @@ from eica_async import Message, Sample
 
 KEEP = ("human_head", "robot_head")
 MAP = os.environ.get("ATTN_MAP") == "1"  # also step a gaze map on the focus (diagnostic)
-SNAP = os.environ.get("ATTN_SNAP") == "1"  # ... fed the scene point, not the ray's point
 GAZE_RATE_HZ = 20.0
 
 
@@ -111,8 +116,10 @@ def replay(scenario: Scenario, rec: dict[str, Any], params: AttentionParams,
     want = np.array([part_index.get(n, len(parts) if n == "listener" else -1) for n in names])
     inf = GazeInference(params)
     gmap = GazeMap(_configured_map()) if MAP else None
-    strong = 0
+    strong, ready, on_part, at_robot_steps = 0, 0, 0, 0
+    part_xyz = np.asarray(parts, dtype=np.float64)
     errs, hits, total = [], 0, 0
+    wrong = {"none": 0, "listener": 0, "part": 0}
     dt = 1.0 / GAZE_RATE_HZ
     for k in range(1, int(scenario.n_frames / scenario.rate_hz * GAZE_RATE_HZ)):
         t = k * dt
@@ -152,17 +159,122 @@ def replay(scenario: Scenario, rec: dict[str, Any], params: AttentionParams,
         f = attended_focus(pos, est, targets, len(parts), pointed, params, focus, d)
         if gmap is not None:
             at_robot = f.target == len(parts)
-            point = None if at_robot else (np.asarray(targets[f.target]) if SNAP and
-                                           f.target >= 0 else f.point)
-            gmap.step(point, t)
+            gmap.spread_scale = ratio  # Gaze-Map's spread_with_noise
+            gmap.step(None if at_robot else f.point, t)
             strong += int(gmap.max_weight() >= 5.0)
+            at_robot_steps = at_robot_steps + 1 if at_robot else 0
+            if 0 <= want[truth_k] < len(parts):
+                # what Mutual-Attention needs: the strongest mode is the most recent place,
+                # strong, and on the part truly looked at
+                on_part += 1
+                mode = gmap.strongest()
+                if (mode is not None and gmap.max_weight() >= 5.0 and at_robot_steps < 6
+                        and mode.id == gmap.most_recent_id()):
+                    k = int(np.argmin(np.linalg.norm(part_xyz - mode.mu, axis=1)))
+                    ready += int(k == want[truth_k]
+                                 and float(np.linalg.norm(part_xyz[k] - mode.mu)) <= 0.12)
         total += 1
         hits += int(f.target == want[truth_k])
+        if f.target != want[truth_k]:  # what a wrong focus was on instead
+            kind = ("none" if f.target < 0 else "listener" if f.target == len(parts)
+                    else "part")
+            wrong[kind] += 1
     out = {"median_deg": float(np.median(errs)), "on_target": hits / max(total, 1),
-           "movements": inf.movements}
+           "movements": inf.movements,
+           **{f"wrong_{k}": v / max(total, 1) for k, v in wrong.items()}}
     if gmap is not None:
         out["strong_map"] = strong / max(total, 1)  # Mutual-Attention's min_weight (5) met
+        out["map_ready"] = ready / max(on_part, 1)  # ... and the map on the true part
     return out
+
+
+# -- diagnose: where mutual attention is lost ----------------------------------------------
+
+PERCEPT = ("ready", "focus_off", "map_other", "map_weak", "not_speaking")
+ROBOT = ("shared", "at_face", "elsewhere")
+
+
+def diagnose(scenario: Scenario, level: float, noise_seed: int,
+             duration_s: float | None, tol_obj: float, tol_face: float,
+             overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One full-swarm run; each 50 Hz sample in which the explainer truly looks at an object
+    is counted by what perception offered (`PERCEPT`: Mutual-Attention's conditions met with
+    the map on the right object, or the first that failed) and what the robot did (`ROBOT`)."""
+    from actors.evaluation.truth import human_truth_at
+    from actors.gaze.messages import Flag, GazeMapState
+    from actors.scenario.metrics import angle_to
+
+    maps: list[tuple[float, Any, int, int, float, Any]] = []
+    speak: list[tuple[float, float]] = []
+
+    def on_map(_k: str, m: Message) -> None:
+        if isinstance(m, GazeMapState):
+            mu = None
+            if m.strongest >= 0:
+                row = np.flatnonzero(m.ids == m.strongest)
+                mu = m.means[row[0]].copy() if row.size else None
+            maps.append((m.stamp, m.focus, m.strongest, m.most_recent, m.max_weight, mu))
+
+    def on_speak(_k: str, m: Message) -> None:
+        if isinstance(m, Flag):
+            speak.append((m.stamp, m.duration if m.value else 0.0))
+
+    run = run_scenario(scenario, noise_level=level, noise_seed=noise_seed,
+                       duration_s=duration_s, overrides=overrides,
+                       taps={"percept/gaze_map": on_map, "percept/speaking": on_speak})
+    times = np.asarray(run.times)
+    grid = np.arange(times[0], run.robot_s, 0.02)
+    i = np.clip(np.searchsorted(times, grid, side="right") - 1, 0, times.size - 1)
+    rp, rd = run.robot_pos[i], run.robot_dir[i]
+    truth = human_truth_at(scenario, grid, rp)
+    _, objs = scenario.scene.objects()
+    h_ang = angle_to(truth.position[:, None], truth.direction[:, None], objs[None])
+    r_ang = angle_to(rp[:, None], rd[:, None], objs[None])
+    h_obj = np.where(np.nanmin(h_ang, axis=1) <= tol_obj, np.nanargmin(h_ang, axis=1), -1)
+    r_at_face = angle_to(rp, rd, truth.position) <= tol_face
+    m_t = np.array([m[0] for m in maps])
+    s_t = np.array([s[0] for s in speak])
+    counts = {f"{p}/{r}": 0 for p in PERCEPT for r in ROBOT}
+    onset, look_start, prev = 0, 0.0, -1
+    for g, t in enumerate(grid):
+        k = int(h_obj[g])
+        if k != prev:
+            look_start, prev = float(t), k
+        if k < 0:
+            continue
+        robot = ("shared" if r_ang[g, k] <= tol_obj else
+                 "at_face" if r_at_face[g] else "elsewhere")
+        if robot != "shared" and t - look_start < 1.5:
+            onset += 1
+        j = _latest(m_t, t)
+        q = _latest(s_t, t)
+        if j < 0:
+            percept = "focus_off"
+        else:
+            _, focus, strongest, recent, weight, mu = maps[j]
+            if focus is None or _nearest(objs, focus) != k:
+                percept = "focus_off"
+            elif mu is None or _nearest(objs, mu) != k:
+                percept = "map_other"
+            elif strongest != recent or weight < 5.0:
+                percept = "map_weak"
+            elif q < 0 or speak[q][1] <= 2.0:
+                percept = "not_speaking"
+            else:
+                percept = "ready"
+        counts[f"{percept}/{robot}"] += 1
+    looking = int((h_obj >= 0).sum())
+    share = {k: round(100.0 * v / max(looking, 1), 1) for k, v in counts.items()}
+    misses = looking - sum(v for k, v in counts.items() if k.endswith("/shared"))
+    return {"looking_s": looking * 0.02, "percent_of_looking": share,
+            "misses_in_first_1.5s_of_a_look": round(100.0 * onset / max(misses, 1), 1)}
+
+
+def _nearest(objs: np.ndarray, point: Any) -> int:
+    """The object nearest `point` (within 12 cm), -1 for none."""
+    d = np.linalg.norm(objs - np.asarray(point, dtype=np.float64), axis=1)
+    k = int(np.argmin(d))
+    return k if d[k] <= 0.12 else -1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -177,7 +289,26 @@ def main(argv: list[str] | None = None) -> int:
     s = sub.add_parser("sweep")
     s.add_argument("dir", type=Path)
     s.add_argument("--set", nargs="*", default=[], metavar="KEY=V1,V2")
+    d = sub.add_parser("diagnose")
+    d.add_argument("--scenario-config", type=Path, default=Path("configs/scenario-realistic.toml"))
+    d.add_argument("--seeds", type=int, nargs="+", required=True)
+    d.add_argument("--levels", type=float, nargs="+", default=[0.0, 0.25])
+    d.add_argument("--duration", type=float, default=None)
+    d.add_argument("--noise-seed-base", type=int, default=7000)
+    d.add_argument("--override", nargs="*", default=[], metavar="COMPONENT.KEY=JSON",
+                   help="e.g. gaze_map.attention.snap=true")
     args = ap.parse_args(argv)
+    if args.cmd == "diagnose":
+        overrides = {k: json.loads(v) for k, v in (a.split("=", 1) for a in args.override)}
+        cfg = load_config(args.scenario_config)
+        for seed in args.seeds:
+            scenario = generate_for_seed(seed, None, cfg)
+            for level in args.levels:
+                out = diagnose(scenario, level, args.noise_seed_base + seed, args.duration,
+                               math.radians(cfg.metrics.object_deg),
+                               math.radians(cfg.metrics.face_deg), overrides)
+                print(json.dumps({"seed": seed, "level": level, **out}), flush=True)
+        return 0
     if args.cmd == "record":
         args.out.mkdir(parents=True, exist_ok=True)
         cfg = load_config(args.scenario_config)
@@ -208,7 +339,9 @@ def main(argv: list[str] | None = None) -> int:
             by_level.setdefault(rec["level"], []).append(rows[f"{rec['seed']}@{rec['level']}"])
         summary = {str(lv): {"median_deg": round(float(np.mean([x["median_deg"] for x in v])), 2),
                              "on_target": round(float(np.mean([x["on_target"] for x in v])), 3),
-                             "movements": float(np.mean([x["movements"] for x in v]))}
+                             "movements": float(np.mean([x["movements"] for x in v])),
+                             **({"map_ready": round(float(np.mean([x["map_ready"] for x in v])),
+                                                    3)} if MAP else {})}
                    for lv, v in sorted(by_level.items())}
         print(json.dumps({"set": dict(zip(grid, combo, strict=True)), "mean": summary,
                           "runs": {k: {a: round(b, 3) for a, b in v.items()}

@@ -77,6 +77,10 @@ class AttentionParams:
     """when no scene point is near the estimate, the one nearest the arc from the head's line
     of sight to the estimate (within the focus's tolerance) is the one looked at: the eyes
     went part of the model's way (an explainer who turns the head farther than the model)"""
+    snap: bool = False
+    """a focus on a scene point is that point itself, not the ray's point nearest it: the
+    gaze map then sees where the explainer looks, not the scatter of the estimate around it
+    (docs/decisions/0112)"""
     confirm: bool = False
     """a movement that ends less than the (scaled) `min_move` from where it started was the
     fit's noise, not a gaze shift: its offset is undone"""
@@ -266,7 +270,7 @@ def attended_focus(position: Any, direction: np.ndarray, targets: Any, n_parts: 
         focus = _arc_focus(position, head, np.asarray(direction, dtype=np.float64), targets,
                            focus_params.angular_tolerance, focus)
     if pointed < 0 or pointed >= n_parts or focus.target == pointed:
-        return focus
+        return _snapped(focus, targets) if params.snap else focus
     px, py, pz = (float(v) for v in np.asarray(position, dtype=np.float64).tolist())
     x, y, z = targets[pointed]
     rx, ry, rz = x - px, y - py, z - pz
@@ -276,8 +280,16 @@ def attended_focus(position: Any, direction: np.ndarray, targets: Any, n_parts: 
         return focus
     ang = math.acos(min(1.0, depth / r))
     if ang > params.hand_tolerance:
-        return focus
+        return _snapped(focus, targets) if params.snap else focus
     return GazeFocus(np.array([x, y, z]), pointed, ang)
+
+
+def _snapped(focus: GazeFocus, targets: Any) -> GazeFocus:
+    """`focus` moved onto the scene point it is on (unchanged when on none)."""
+    if focus.target < 0:
+        return focus
+    return GazeFocus(np.asarray(targets[focus.target], dtype=np.float64), focus.target,
+                     focus.angle)
 
 
 def _arc_focus(position: Any, head: Any, est: np.ndarray, targets: Any, tolerance: float,

@@ -222,3 +222,24 @@ def test_the_arc_search_finds_what_a_pointing_head_looks_at() -> None:
     # an estimate that is on a scene point is left alone by the arc search
     assert _resolved(dataclasses.replace(MODEL, arc_search=True), [FACE, PARTS[2], FACE]) \
         == _resolved(MODEL, [FACE, PARTS[2], FACE])
+
+
+def test_a_snapped_focus_is_the_part_itself() -> None:
+    # a line of sight 3 deg beside button_2: the ray's nearest point is centimetres off the
+    # button, the snapped focus is the button; a focus on nothing stays on the ray
+    to = np.asarray(PARTS[1]) - HEAD
+    to /= np.linalg.norm(to)
+    axis = np.cross(to, [0.0, 0.0, 1.0])
+    d = attention._rotate(to, axis / np.linalg.norm(axis), math.radians(3.0))
+    plain = attended_focus(HEAD, d, TARGETS, ROBOT, -1, MODEL, FOCUS)
+    snapped = attended_focus(HEAD, d, TARGETS, ROBOT, -1,
+                             dataclasses.replace(MODEL, snap=True), FOCUS)
+    assert plain.target == snapped.target == 1
+    assert np.linalg.norm(plain.point - np.asarray(PARTS[1])) > 0.03
+    np.testing.assert_array_equal(snapped.point, np.asarray(PARTS[1]))
+    assert snapped.angle == plain.angle
+    up = np.array([0.0, 0.0, 1.0])
+    nothing = attended_focus(HEAD, up, TARGETS, ROBOT, -1, dataclasses.replace(MODEL, snap=True),
+                             FOCUS)
+    assert nothing.target == -1
+    np.testing.assert_allclose(nothing.point, HEAD + up)
