@@ -21,7 +21,9 @@ When the estimate is on no scene point, the one nearest the arc from the head's 
 sight to the estimate is taken (`arc_search`: the eyes went part of the model's way, as a
 head-pointing explainer's do); the index tips are averaged over the frames between steps
 (`average_tips`: noisy markers). The segmentation thresholds may grow with Human-Head's
-measured noise (`noise_exponent`); calibration left them fixed (docs/decisions/0111).
+measured noise (`noise_exponent`); calibration left them fixed (docs/decisions/0111). A
+focus on a scene point is that point itself (`snap`), so the map's fixations do not break
+on the estimate's scatter (docs/decisions/0112).
 
 `AttentionMapProcess` is Gaze-Map (Algorithm 4) with this estimate as its line-of-sight
 source (`GazeMapProcess.focus`); everything downstream (Mutual-Attention, followObject,
