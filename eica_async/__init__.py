@@ -15,12 +15,12 @@ if "structlog" not in _sys.modules and "rich" not in _sys.modules:
     finally:
         del _sys.modules["rich"]
 
-from .actor import Actor, ActorContext, InputPort, Kind, NoParams
-from .bus import Bus, Overflow, Slot, Stream
-from .clock import Clock, FollowedClock, RealClock, VirtualClock
-from .codec import Codec, Limits
-from .config import ActorSpec, SwarmConfig, config_from_mapping, load_config
-from .errors import (
+from ._core.actor import Actor, ActorContext, InputPort, Kind, NoParams
+from ._core.bus import Bus, Overflow, Slot, Stream
+from ._core.clock import Clock, FollowedClock, RealClock, VirtualClock
+from ._core.codec import Codec, Limits
+from ._core.config import ActorSpec, SwarmConfig, config_from_mapping, load_config
+from ._core.errors import (
     ClosedError,
     CodecError,
     ConfigError,
@@ -31,10 +31,10 @@ from .errors import (
     TransportError,
     UnknownMessageType,
 )
-from .executer import Executer
-from .integrator import ActionIntegrator, ChannelSpec, integrate
-from .kinds import MotorPlan, Process, Reflex
-from .messages import (
+from ._core.executer import Executer
+from ._core.integrator import ActionIntegrator, ChannelSpec, integrate
+from ._core.kinds import MotorPlan, Process, Reflex
+from ._core.messages import (
     Action,
     ActorStatus,
     ArraySample,
@@ -57,11 +57,11 @@ from .messages import (
     TraceEntry,
     message,
 )
-from .node import Node
-from .paths import ConfigPath, FileOrName
-from .registry import ComponentRegistry
-from .topics import Category, OptionalInput, QoS, Topic, channel, optional
-from .transport import Transport, TransportStats
+from ._core.node import Node
+from ._core.paths import ConfigPath, FileOrName
+from ._core.registry import ComponentRegistry
+from ._core.topics import Category, OptionalInput, QoS, Topic, channel, optional
+from ._core.transport import Transport, TransportStats
 
 __all__ = [
     "Action",

@@ -44,6 +44,6 @@ def _commands_leave_the_suites_logging_alone(monkeypatch: pytest.MonkeyPatch) ->
     the test process it would bind structlog's cached loggers to pytest's captured stderr,
     which closes after the test: every later log line then fails ("I/O operation on closed
     file", seen in two zenoh tests after an in-process ``eica evaluate``)."""
-    import eica_async.cli
+    import eica_async._cli.cli
 
-    monkeypatch.setattr(eica_async.cli, "configure_logging", lambda *_a, **_k: None)
+    monkeypatch.setattr(eica_async._cli.cli, "configure_logging", lambda *_a, **_k: None)

@@ -75,7 +75,7 @@ def test_the_rule_reader_sees_relative_and_lazy_imports(tmp_path: Path) -> None:
     hits = {m for _, m in _imports(ROOT / "actors" / "gaze" / "perception.py")}
     assert "actors.robovie.topics" in hits      # absolute
     assert "actors.gaze.topics" in hits         # relative (from .topics import ...)
-    assert "eica_async.swarm" in {m for _, m in _imports(ROOT / "eica_async" / "bench.py")}
+    assert "eica_async._core.swarm" in {m for _, m in _imports(ROOT / "eica_async" / "bench.py")}
 
 
 def _classes(name: str) -> list[str]:

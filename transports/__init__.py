@@ -1,4 +1,4 @@
-"""Transports implementing ``eica_async.transport.Transport``: in-process and zenoh."""
+"""Transports implementing ``eica_async._core.transport.Transport``: in-process and zenoh."""
 
 from .inproc import InProcTransport
 

@@ -11,11 +11,9 @@ from collections import defaultdict
 
 import structlog
 
-from eica_async.codec import Codec
-from eica_async.errors import ClosedError, CodecError
-from eica_async.messages import Message
-from eica_async.topics import QoS, intersects
-from eica_async.transport import Handler, PresenceHandler, Transport, TransportStats
+from eica_async import ClosedError, Codec, CodecError, Message, QoS, Transport, TransportStats
+from eica_async._core.topics import intersects
+from eica_async._core.transport import Handler, PresenceHandler
 
 log = structlog.get_logger("eica.transport.inproc")
 

@@ -31,10 +31,9 @@ from actors.evaluation.runs import Source
 from actors.evaluation.store import FOLDER as STORE_FOLDER
 from actors.evaluation.store import RunStore, fingerprint
 from actors.scenario import NOISE_LEVELS, load_config
-from eica_async.argtypes import non_negative, non_negative_int, positive
-from eica_async.config import load_config as load_swarm_config
-from eica_async.errors import ConfigError, EicaError
-from eica_async.registry import ComponentRegistry
+from eica_async import ComponentRegistry, ConfigError, EicaError
+from eica_async import load_config as load_swarm_config
+from eica_async._cli.argtypes import non_negative, non_negative_int, positive
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

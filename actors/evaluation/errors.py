@@ -7,7 +7,7 @@
 
 from __future__ import annotations
 
-from eica_async.errors import EicaError
+from eica_async import EicaError
 
 
 class EvaluationError(EicaError):

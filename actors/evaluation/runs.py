@@ -33,12 +33,10 @@ from actors.gaze.session import run_scenario
 from actors.scenario import Scenario, Tolerances, builtin_scenario, load_config, read_scenario
 from actors.scenario.generator import generate_for_seed
 from actors.scenario.model import intervals_array
-from eica_async.config import load_config as load_swarm_config
-from eica_async.logs import configure_logging
-from eica_async.messages import IntegratorTrace, Message
-from eica_async.registry import ComponentRegistry
-from eica_async.runner import exit_with
-from eica_async.topics import Category
+from eica_async import Category, ComponentRegistry, IntegratorTrace, Message
+from eica_async import load_config as load_swarm_config
+from eica_async._core.logs import configure_logging
+from eica_async._core.runner import exit_with
 
 
 @dataclass(frozen=True, slots=True)

@@ -47,8 +47,8 @@ Fingerprint = dict[str, str]
 def fingerprint(cfg: EvaluationConfig, duration_s: float | None) -> dict[str, str]:
     """What made an evaluation's runs, part by part (each a short hash or a plain value)."""
     from actors.scenario import load_config as load_scenario_config
-    from eica_async.config import load_config as load_swarm_config
-    from eica_async.registry import ComponentRegistry
+    from eica_async import ComponentRegistry
+    from eica_async import load_config as load_swarm_config
 
     swarm = load_swarm_config(cfg.gaze_config, ComponentRegistry.with_plugins())
     return {

@@ -24,13 +24,11 @@ from actors.gaze.motorplans import FollowGaze, PlanInputs
 from actors.gaze.session import DEFAULT_CONFIG, with_scenario
 from actors.gaze.speaking import SpectralSpeechDetector
 from actors.scenario import Scenario, builtin_scenario
-from eica_async import ComponentRegistry
-from eica_async.config import load_config
-from eica_async.node import Node
-from eica_async.runner import run as run_node
-from eica_async.scheduler import StepFn
-from eica_async.supervision import Handle
-from eica_async.swarm import make_node
+from eica_async import ComponentRegistry, Node, load_config
+from eica_async._core.runner import run as run_node
+from eica_async._core.scheduler import StepFn
+from eica_async._core.supervision import Handle
+from eica_async._core.swarm import make_node
 
 _ANGLES = np.radians(np.arange(6) * 60.0)
 LAYOUT: FloatArray = np.vstack(

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from eica_async.config import ActorSpec
-from eica_async.schema import build
+from eica_async import ActorSpec
+from eica_async._core.schema import build
 
 from .attention import AttentionMapProcess
 from .perception import Confirming, GazeMapProcess, HumanHead, RobotHead, Speaking

@@ -8,7 +8,8 @@ EicaError
 
 from __future__ import annotations
 
-from eica_async.errors import EicaError, InvalidParameter, require
+from eica_async import EicaError
+from eica_async._core.errors import InvalidParameter, require
 
 __all__ = ["GazeInputError", "InvalidParameter", "require"]
 

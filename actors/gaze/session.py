@@ -25,17 +25,17 @@ from actors.robovie.topics import JOINTS
 from actors.scenario import Scenario
 from eica_async import (
     ActorSpec,
+    Category,
     ComponentRegistry,
     ConfigError,
     IntegratorTrace,
     Message,
     SwarmConfig,
+    load_config,
 )
-from eica_async.config import load_config
-from eica_async.node import raise_if_refused
-from eica_async.runner import run
-from eica_async.swarm import make_node
-from eica_async.topics import Category
+from eica_async._core.node import raise_if_refused
+from eica_async._core.runner import run
+from eica_async._core.swarm import make_node
 
 from .run import GazeRun
 

@@ -31,7 +31,7 @@ from actors.gaze.speaking import (
     SpectralSpeechParams,
     SpeechDetector,
 )
-from eica_async.errors import EicaError
+from eica_async import EicaError
 
 RATE_HZ = 16000
 BLOCK_S = 0.02

@@ -137,9 +137,7 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
     """p99 µs, real clock, through the executer ACTOR: from its step taking a head command
     (a gaze target) off its input stream to that cycle's sync-write packet reaching the
     simulated bus (IK, safety governor, goal conversion, packet encoding and CRC, link)."""
-    from eica_async import ActorContext, Category, ChannelCommand, ConfigPath
-    from eica_async.bus import Bus
-    from eica_async.clock import VirtualClock
+    from eica_async import ActorContext, Bus, Category, ChannelCommand, ConfigPath, VirtualClock
     from transports.inproc import InProcTransport
 
     from .executer import RobovieExecuter, RobovieExecuterParams

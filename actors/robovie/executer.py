@@ -16,6 +16,7 @@ from typing import Any, ClassVar
 
 from eica_async import (
     ChannelCommand,
+    Command,
     ConfigPath,
     EStop,
     EStopReset,
@@ -24,7 +25,6 @@ from eica_async import (
     SafeStop,
     Topic,
 )
-from eica_async.messages import Command
 
 from .hal import ExecuterBackend, ServoState, SimulatedBusBackend, StopMode
 from .kinematics import HeadKinematics

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 
 
 class InjectedKind(enum.Enum):

@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from eica_async.errors import EicaError
+from eica_async import EicaError
 
 from .bus import SimulatedBus
 from .faults import Dice, FaultConfig, FaultLog

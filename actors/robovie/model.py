@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from eica_async.errors import ConfigError, require
-from eica_async.paths import ConfigPath
-from eica_async.schema import build
+from eica_async import ConfigError, ConfigPath
+from eica_async._core.errors import require
+from eica_async._core.schema import build
 
 from .faults import FaultConfig
 

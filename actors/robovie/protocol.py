@@ -29,8 +29,7 @@ import struct
 from collections.abc import Iterable, Sequence
 from typing import NamedTuple
 
-from eica_async import _native
-from eica_async.errors import EicaError
+from eica_async import EicaError, _native
 
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST_ID = 0xFE

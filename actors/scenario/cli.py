@@ -18,8 +18,8 @@ from actors.scenario.importers import import_c3d, import_csv, import_head_pose
 from actors.scenario.metrics import Tolerances, angle_to
 from actors.scenario.model import Scenario
 from actors.scenario.params import DEFAULT_CONFIG, load_config
-from eica_async.argtypes import positive
-from eica_async.errors import EicaError
+from eica_async import EicaError
+from eica_async._cli.argtypes import positive
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

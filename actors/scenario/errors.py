@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from eica_async.errors import ConfigError, EicaError
+from eica_async import ConfigError, EicaError
 
 
 class ScenarioError(EicaError):

@@ -35,14 +35,11 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
-from eica_async import ComponentRegistry
-from eica_async.codec import Codec
-from eica_async.config import SwarmConfig, load_config
-from eica_async.messages import MessageRegistry
-from eica_async.recording import Recorder
-from eica_async.runner import run
-from eica_async.sessions import record, replay
-from eica_async.swarm import make_node
+from eica_async import Codec, ComponentRegistry, MessageRegistry, SwarmConfig, load_config
+from eica_async._core.runner import run
+from eica_async._core.swarm import make_node
+from eica_async.record._recording import Recorder
+from eica_async.record._sessions import record, replay
 
 from .behaviour import scenario_of
 

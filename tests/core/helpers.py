@@ -7,17 +7,18 @@ from typing import Any, ClassVar
 
 from eica_async import (
     ActorSpec,
+    ChannelSpec,
     ComponentRegistry,
     Executer,
     MotorPlan,
     Node,
     Process,
+    SwarmConfig,
     VirtualClock,
+    channel,
 )
-from eica_async.config import IntegratorSpec, SwarmConfig, SwarmSpec
-from eica_async.integrator import ChannelSpec
-from eica_async.runner import run
-from eica_async.topics import channel
+from eica_async._core.config import IntegratorSpec, SwarmSpec
+from eica_async._core.runner import run
 from transports.inproc import InProcTransport
 
 HEAD = channel("head")

@@ -10,10 +10,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from eica_async import Action
-from eica_async.closeness import difference
-from eica_async.recording import Entry
-from eica_async.replay import diff
-from eica_async.sessions import Replayed, _codec, equivalent
+from eica_async.record._closeness import difference
+from eica_async.record._recording import Entry
+from eica_async.record._replay import diff
+from eica_async.record._sessions import Replayed, _codec, equivalent
 
 
 def _action(value: float, channel: str = "head") -> Action:

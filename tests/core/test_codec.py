@@ -12,8 +12,15 @@ import msgpack
 import numpy as np
 import pytest
 
-from eica_async import Codec, CodecError, MessageRegistry, MessageTooLarge, UnknownMessageType
-from eica_async.messages import Action, Message
+from eica_async import (
+    Action,
+    Codec,
+    CodecError,
+    Message,
+    MessageRegistry,
+    MessageTooLarge,
+    UnknownMessageType,
+)
 
 REGISTRY = MessageRegistry.with_plugins()
 

@@ -6,8 +6,8 @@ import io
 from pathlib import Path
 
 from eica_async import ComponentRegistry, load_config
-from eica_async.runner import run
-from eica_async.swarm import TraceWriter, make_node
+from eica_async._core.runner import run
+from eica_async._core.swarm import TraceWriter, make_node
 
 ROOT = Path(__file__).resolve().parents[2]
 

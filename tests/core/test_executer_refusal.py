@@ -11,15 +11,17 @@ import anyio
 
 from actors.example import COMPONENTS, LoggingExecuter
 from eica_async import (
+    Category,
     ChannelCommand,
     ComponentRegistry,
     Executer,
     Process,
     ReflexAction,
+    Topic,
+    channel,
     config_from_mapping,
 )
-from eica_async.swarm import make_node
-from eica_async.topics import Category, Topic, channel
+from eica_async._core.swarm import make_node
 
 BAD = [{"yaw": math.nan, "pitch": 0.0}, {"yaw": 0.1, "pitch": 1e308},
        {"yaw": math.inf}, {"yaw": 2.0}]  # the last: beyond the example head's 1.5 rad

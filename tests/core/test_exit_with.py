@@ -9,7 +9,7 @@ import sys
 
 WORKER = """
 import sys, time
-from eica_async.runner import exit_with
+from eica_async._core.runner import exit_with
 exit_with(int(sys.argv[1]))
 print("ready", flush=True)
 time.sleep(60)

@@ -12,6 +12,8 @@ import pytest
 
 from eica_async import (
     ActorSpec,
+    Category,
+    ClockTick,
     ComponentRegistry,
     ConfigError,
     Executer,
@@ -24,9 +26,7 @@ from eica_async import (
     config_from_mapping,
     optional,
 )
-from eica_async.graph import build_graph, config_graph, render, to_text
-from eica_async.messages import ClockTick
-from eica_async.topics import Category
+from eica_async._core.graph import build_graph, config_graph, render, to_text
 
 from .helpers import ProbeParams, config, make, run_for
 
@@ -189,7 +189,7 @@ def test_graph_drawings() -> None:
 
 @pytest.mark.timeout(300)  # a Python process starts: a minute on a loaded machine
 def test_eica_graph_prints_the_text_and_refuses_a_bad_config(tmp_path: Path) -> None:
-    out = subprocess.run([sys.executable, "-m", "eica_async.cli", "graph",
+    out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "graph",
                           str(ROOT / "configs" / "example.toml")],
                          capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 0, out.stderr
@@ -197,7 +197,7 @@ def test_eica_graph_prints_the_text_and_refuses_a_bad_config(tmp_path: Path) -> 
     bad = tmp_path / "bad.toml"
     bad.write_text('[swarm]\nrobot = "t"\n[[actors]]\nkind = "example.startle"\n'
                    'name = "startle"\n', encoding="utf-8")
-    out = subprocess.run([sys.executable, "-m", "eica_async.cli", "graph", str(bad)],
+    out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "graph", str(bad)],
                          capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 2
     assert out.stderr.strip() == (
@@ -291,7 +291,7 @@ def test_the_graph_draws_the_control_edges() -> None:
 
 
 def test_without_graphviz_a_picture_is_one_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    import eica_async.graph as graph_module
+    import eica_async._core.graph as graph_module
 
     monkeypatch.setattr(graph_module.shutil, "which", lambda _name: None)
     graph = config_graph(ROOT / "configs" / "example.toml")

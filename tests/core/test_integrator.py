@@ -6,8 +6,7 @@ import math
 
 import pytest
 
-from eica_async import Action, ActorSpec, ChannelSpec, IntegratorTrace, integrate
-from eica_async.topics import Category
+from eica_async import Action, ActorSpec, Category, ChannelSpec, IntegratorTrace, integrate
 
 from .helpers import config, make, run_for
 

@@ -7,12 +7,22 @@ import itertools
 import anyio
 import pytest
 
-from eica_async import ActorSpec, ComponentRegistry, Node, RealClock, VirtualClock
-from eica_async.codec import Codec
-from eica_async.config import SchedulingSpec, SwarmConfig, SwarmSpec
-from eica_async.messages import ActorStatus, CreateComponent, Message, NodeStatus
-from eica_async.runner import run
-from eica_async.status import census, render
+from eica_async import (
+    ActorSpec,
+    ActorStatus,
+    Codec,
+    ComponentRegistry,
+    CreateComponent,
+    Message,
+    Node,
+    RealClock,
+    SwarmConfig,
+    VirtualClock,
+)
+from eica_async._cli.status import census, render
+from eica_async._core.config import SchedulingSpec, SwarmSpec
+from eica_async._core.messages import NodeStatus
+from eica_async._core.runner import run
 from tests.core.helpers import KINDS
 from transports.inproc import InProcTransport
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from eica_async.paramref import params_of, reference
-from eica_async.registry import ComponentRegistry
+from eica_async import ComponentRegistry
+from eica_async._cli.paramref import params_of, reference
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -14,12 +14,23 @@ from typing import Any, ClassVar
 import anyio
 import anyio.lowlevel
 
-from eica_async import ActorSpec, ComponentRegistry, Node, Process, VirtualClock
-from eica_async.config import SchedulingSpec, SwarmConfig, SwarmSpec
-from eica_async.messages import CreateComponent, DropComponent, Message
-from eica_async.runner import run
-from eica_async.topics import QoS
-from eica_async.transport import Handler, PresenceHandler, Subscription, Transport, TransportStats
+from eica_async import (
+    ActorSpec,
+    ComponentRegistry,
+    CreateComponent,
+    DropComponent,
+    Message,
+    Node,
+    Process,
+    QoS,
+    SwarmConfig,
+    Transport,
+    TransportStats,
+    VirtualClock,
+)
+from eica_async._core.config import SchedulingSpec, SwarmSpec
+from eica_async._core.runner import run
+from eica_async._core.transport import Handler, PresenceHandler, Subscription
 from tests.core.helpers import KINDS, ProbeParams
 from transports.inproc import InProcTransport
 

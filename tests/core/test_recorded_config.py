@@ -12,9 +12,9 @@ import pytest
 
 from actors.viewer.cli import cmd_view, register
 from eica_async import ComponentRegistry, load_config
-from eica_async.recording import read_entries
-from eica_async.runner import run
-from eica_async.sessions import record
+from eica_async._core.runner import run
+from eica_async.record._recording import read_entries
+from eica_async.record._sessions import record
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -8,12 +8,11 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from eica_async import ComponentRegistry, load_config
-from eica_async.config import SwarmConfig
-from eica_async.recording import RecordingError, read_entries
-from eica_async.replay import diff
-from eica_async.runner import run
-from eica_async.sessions import Replayed, _codec, identical, record, replay
+from eica_async import ComponentRegistry, SwarmConfig, load_config
+from eica_async._core.runner import run
+from eica_async.record._recording import RecordingError, read_entries
+from eica_async.record._replay import diff
+from eica_async.record._sessions import Replayed, _codec, identical, record, replay
 
 ROOT = Path(__file__).resolve().parents[2]
 REGISTRY = ComponentRegistry.with_plugins()

@@ -6,9 +6,16 @@ from typing import Any, ClassVar
 
 import pytest
 
-from eica_async import Action, ActorSpec, PermissionDenied, Process
-from eica_async.kinds import MotorPlan, Reflex
-from eica_async.topics import Category, Topic
+from eica_async import (
+    Action,
+    ActorSpec,
+    Category,
+    MotorPlan,
+    PermissionDenied,
+    Process,
+    Reflex,
+    Topic,
+)
 
 from .helpers import ProbeParams, config, make, run_for
 

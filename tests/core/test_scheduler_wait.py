@@ -8,8 +8,8 @@ import types
 import anyio
 import anyio.lowlevel
 
-from eica_async.scheduler import _wait_anyio
-from eica_async.supervision import Handle
+from eica_async._core.scheduler import _wait_anyio
+from eica_async._core.supervision import Handle
 
 
 def _handle() -> types.SimpleNamespace:

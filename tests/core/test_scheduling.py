@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import pytest
 
 from eica_async import ActorSpec, Process
-from eica_async.attention import Ticking
+from eica_async._core.attention import Ticking
 
 from .helpers import ProbeParams, config, make, run_for
 

@@ -6,8 +6,7 @@ from typing import Any, ClassVar
 
 import pytest
 
-from eica_async import ActorSpec, EscalationError, Process, SafeStop
-from eica_async.topics import Category
+from eica_async import ActorSpec, Category, EscalationError, Process, SafeStop
 
 from .helpers import ProbeParams, config, make, run_for
 

@@ -7,10 +7,8 @@ import json
 
 import anyio
 
-from eica_async.bus import Bus
-from eica_async.clock import FollowedClock
-from eica_async.codec import Codec
-from eica_async.follow import publish_ticks
+from eica_async import Bus, Codec, FollowedClock
+from eica_async.record._follow import publish_ticks
 from transports.zenoh import ZenohSettings, ZenohTransport
 
 

@@ -11,7 +11,7 @@ from actors.evaluation import EvaluationConfig, load_evaluation_config, run_spec
 from actors.evaluation.cli import make_plan, register
 from actors.evaluation.config import DEFAULT_CONFIG
 from actors.scenario import NOISE_LEVELS, load_config
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 
 
 def _parse(*argv: str) -> argparse.Namespace:

@@ -152,7 +152,7 @@ def test_the_code_hash_leaves_out_what_only_reports(tmp_path: Path,
 
     root = tmp_path / "tree"
     for rel in ("actors/evaluation/figures.py", "actors/evaluation/runs.py",
-                "eica_async/node.py", "transports/x.py"):
+                "eica_async/_core/node.py", "transports/x.py"):
         (root / rel).parent.mkdir(parents=True, exist_ok=True)
         (root / rel).write_text("a = 1\n")
     monkeypatch.setattr(store, "__file__", str(root / "actors/evaluation/store.py"))

@@ -13,7 +13,7 @@ import pytest
 from actors.evaluation.truth import human_truth_at, recording_head_pose, truth_kind
 from actors.scenario import GazeTruth, Scenario, read_scenario
 from actors.scenario.metrics import angle_to
-from eica_async.cli import main
+from eica_async._cli.cli import main
 
 
 def test_without_truth_the_recordings_own_head_pose_is_the_generators(scenario: Scenario) -> None:

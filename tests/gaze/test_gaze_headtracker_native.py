@@ -17,7 +17,7 @@ from hypothesis.extra import numpy as hnp
 from actors.gaze import GazeInputError, HeadFitParams, HeadTracker
 from actors.gaze.headpose import spread
 from actors.gaze.headtracker import polar_rotation
-from eica_async.errors import EicaError
+from eica_async import EicaError
 from tests.gaze import oracle_headtracker as oracle
 from tests.gaze.test_gaze_headpose import LAYOUT, rotation
 

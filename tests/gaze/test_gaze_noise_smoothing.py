@@ -9,7 +9,7 @@ from actors.gaze.messages import HeadPose
 from actors.gaze.session import run_scenario
 from actors.scenario.generator import generate_for_seed
 from actors.scenario.metrics import human_pose_at
-from eica_async.messages import Message
+from eica_async import Message
 
 SECONDS = 12.0
 FIXED = {"human_head.noise_ref_m": 0.0}

@@ -25,11 +25,9 @@ from actors.viewer import (
     default_tolerances,
     scenario_of,
 )
-from eica_async import ComponentRegistry
-from eica_async.config import SwarmConfig
-from eica_async.messages import Message
-from eica_async.runner import run
-from eica_async.sessions import Replayed, diff_summary, equivalent, identical, replay
+from eica_async import ComponentRegistry, Message, SwarmConfig
+from eica_async._core.runner import run
+from eica_async.record._sessions import Replayed, diff_summary, equivalent, identical, replay
 
 from .golden import GOLDEN, golden_config
 

@@ -18,10 +18,9 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from eica_async import ComponentRegistry, load_config
-from eica_async.config import SwarmConfig
-from eica_async.runner import run
-from eica_async.sessions import record
+from eica_async import ComponentRegistry, SwarmConfig, load_config
+from eica_async._core.runner import run
+from eica_async.record._sessions import record
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data"

@@ -8,13 +8,10 @@ import dataclasses
 import anyio
 import pytest
 
-from eica_async import ComponentRegistry, load_config
-from eica_async.clock import FollowedClock
-from eica_async.codec import Codec
-from eica_async.messages import Sample
-from eica_async.recording import Collector
-from eica_async.runner import run
-from eica_async.sessions import replay
+from eica_async import Codec, ComponentRegistry, FollowedClock, Sample, load_config
+from eica_async._core.runner import run
+from eica_async.record._recording import Collector
+from eica_async.record._sessions import replay
 from transports.inproc import InProcTransport
 
 from .golden import GOLDEN, ROOT

@@ -10,15 +10,13 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from eica_async import ComponentRegistry, load_config
-from eica_async import sessions as sessions_module
-from eica_async.cli import build_parser
-from eica_async.config import SwarmConfig
-from eica_async.node import Node
-from eica_async.recording import RecordingError, read_entries
-from eica_async.runner import run
-from eica_async.sessions import record
-from eica_async.swarm import make_node
+from eica_async import ComponentRegistry, Node, SwarmConfig, load_config
+from eica_async._cli.cli import build_parser
+from eica_async._core.runner import run
+from eica_async._core.swarm import make_node
+from eica_async.record import _sessions as sessions_module
+from eica_async.record._recording import RecordingError, read_entries
+from eica_async.record._sessions import record
 
 from .conftest import ReplayThrough
 

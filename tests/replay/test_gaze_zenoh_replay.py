@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from eica_async import ComponentRegistry, load_config
-from eica_async.runner import run
-from eica_async.sessions import record
+from eica_async._core.runner import run
+from eica_async.record._sessions import record
 
 from .conftest import ReplayThrough
 from .golden import ROOT

@@ -10,7 +10,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from eica_async.mcap_scan import ScanError, scan
+from eica_async.record._mcap_scan import ScanError, scan
 
 
 def _file(use_chunking: bool, compression: CompressionType, chunk_size: int = 200) -> bytes:

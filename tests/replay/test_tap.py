@@ -5,12 +5,10 @@ from __future__ import annotations
 
 import pytest
 
-from eica_async import ComponentRegistry, load_config
-from eica_async.codec import Codec
-from eica_async.messages import MessageRegistry
-from eica_async.recording import Collector
-from eica_async.runner import run
-from eica_async.swarm import make_node
+from eica_async import Codec, ComponentRegistry, MessageRegistry, load_config
+from eica_async._core.runner import run
+from eica_async._core.swarm import make_node
+from eica_async.record._recording import Collector
 
 from .golden import ROOT
 

@@ -12,12 +12,10 @@ from rerun.chunk import RrdReader
 
 from actors.viewer import default_tolerances, scenario_of, write_rrd
 from actors.viewer.cli import cmd_view, register
-from eica_async import ComponentRegistry
-from eica_async.codec import Codec
-from eica_async.messages import MessageRegistry
-from eica_async.recording import read_entries, to_json
-from eica_async.runner import run
-from eica_async.sessions import record
+from eica_async import Codec, ComponentRegistry, MessageRegistry
+from eica_async._core.runner import run
+from eica_async.record._recording import read_entries, to_json
+from eica_async.record._sessions import record
 
 from .golden import GOLDEN, golden_config
 

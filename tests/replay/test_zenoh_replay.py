@@ -14,12 +14,11 @@ from pathlib import Path
 import anyio
 import pytest
 
-from eica_async import ComponentRegistry, load_config
-from eica_async.config import SwarmConfig
-from eica_async.recording import read_entries
-from eica_async.runner import run
-from eica_async.sessions import record_remote
-from eica_async.swarm import make_node
+from eica_async import ComponentRegistry, SwarmConfig, load_config
+from eica_async._core.runner import run
+from eica_async._core.swarm import make_node
+from eica_async.record._recording import read_entries
+from eica_async.record._sessions import record_remote
 
 from .conftest import ReplayThrough
 from .golden import GOLDEN, ROOT
@@ -135,7 +134,7 @@ def _followers(config_path: Path, config: SwarmConfig, here: str,
             if group == here:
                 continue
             # --die-with-parent: a test killed by its timeout leaves no node behind
-            p = _Proc([sys.executable, "-m", "eica_async.cli", "--log-level", "info", "node",
+            p = _Proc([sys.executable, "-m", "eica_async._cli.cli", "--log-level", "info", "node",
                        str(config_path), "--group", group, "--follow-clock",
                        "--die-with-parent", str(os.getpid())], tmp / f"{group}.log")
             procs.append(p)

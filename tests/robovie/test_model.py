@@ -9,7 +9,7 @@ import pytest
 
 from actors.robovie import JOINT_NAMES, RobovieModel
 from actors.robovie.model import DEFAULT_CONFIG
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 
 
 def test_eleven_joints_with_the_r4_stand_in_ranges(model: RobovieModel) -> None:

@@ -14,7 +14,7 @@ from actors.scenario import OBJECT_NAMES, Scenario, ScenarioConfig, generate, lo
 from actors.scenario.format import read_scenario, write_scenario
 from actors.scenario.generator import head_keys
 from actors.scenario.metrics import angle_to
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 
 ROOT = Path(__file__).resolve().parents[2]
 REALISTIC = ROOT / "configs" / "scenario-realistic.toml"

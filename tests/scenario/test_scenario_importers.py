@@ -11,7 +11,7 @@ import pytest
 from actors.scenario import MARKER_NAMES, Scenario, ScenarioFileError, read_scenario
 from actors.scenario.format import write_scenario
 from actors.scenario.importers import import_c3d, import_csv, load_mapping
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 
 
 def _mapping(tmp: Path, units: str, axes: str, extra: str = "") -> Path:

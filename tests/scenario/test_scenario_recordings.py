@@ -18,7 +18,7 @@ from actors.scenario.errors import MappingError, ScenarioError, ScenarioFileErro
 from actors.scenario.format import write_scenario
 from actors.scenario.importers import import_csv, import_head_pose, load_mapping
 from actors.scenario.metrics import Tolerances
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 
 PARTS = {"button_1": [0.5, 0.3, 0.8], "button_2": [0.5, 0.4, 0.8], "button_3": [0.5, 0.5, 0.8],
          "knob": [0.6, 0.35, 0.8], "lcd": [0.6, 0.5, 0.9], "lcd_knob": [0.6, 0.45, 0.85]}

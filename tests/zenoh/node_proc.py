@@ -15,8 +15,7 @@ import time
 import anyio
 import structlog
 
-from eica_async.codec import Codec
-from eica_async.messages import Message, Sample
+from eica_async import Codec, Message, Sample
 from transports.zenoh import ZenohSettings, ZenohTransport
 
 

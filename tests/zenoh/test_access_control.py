@@ -14,9 +14,7 @@ import anyio
 import pytest
 from zenoh_helpers import Recorder, free_port, synced
 
-from eica_async.codec import Codec
-from eica_async.errors import ConfigError
-from eica_async.messages import Sample
+from eica_async import Codec, ConfigError, Sample
 from transports.zenoh import ZenohSettings, ZenohTransport
 
 pytestmark = pytest.mark.zenoh

@@ -6,7 +6,7 @@ import json
 import queue
 from typing import Any
 
-from eica_async.codec import Codec
+from eica_async import Codec
 from transports.zenoh import bench
 
 

@@ -40,7 +40,7 @@ def test_the_receiver_ends_the_run_with_its_figures() -> None:
     import anyio
 
     from eica_async import ComponentRegistry, config_from_mapping
-    from eica_async.swarm import make_node
+    from eica_async._core.swarm import make_node
 
     registry = ComponentRegistry(peer.COMPONENTS)
     config = config_from_mapping({

@@ -9,9 +9,7 @@ import msgpack
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from eica_async.codec import Codec
-from eica_async.errors import CodecError
-from eica_async.messages import MessageRegistry
+from eica_async import Codec, CodecError, MessageRegistry
 
 EXAMPLES = int(os.environ.get("EICA_HYPOTHESIS_EXAMPLES", "100"))
 REGISTRY = MessageRegistry.with_plugins()
@@ -62,7 +60,7 @@ def test_fast_and_general_paths_agree(raw: dict[str, Any]) -> None:
 
 
 def test_valid_payloads_take_the_fast_path() -> None:
-    from eica_async.messages import Action, Sample
+    from eica_async import Action, Sample
 
     codec = Codec(REGISTRY)
     for msg in (Sample(1.0, {"a": 0.5}), Action("head", {"yaw": 0.1}, "p", 0.5, 1.0, 0.2)):

@@ -9,7 +9,7 @@ from typing import Any
 
 import pytest
 
-from eica_async.topics import QoS
+from eica_async import QoS
 from transports.zenoh import handoff
 from transports.zenoh.handoff import Handoff
 from transports.zenoh.settings import HandoffSizes

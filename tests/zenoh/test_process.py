@@ -12,8 +12,7 @@ import anyio
 import pytest
 from zenoh_helpers import PATIENCE_S, ROOT, Child, Recorder, child_env, free_port
 
-from eica_async.codec import Codec
-from eica_async.messages import Sample
+from eica_async import Codec, Sample
 from transports.zenoh import ZenohSettings, ZenohTransport
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.anyio]
@@ -70,7 +69,7 @@ def test_a_process_that_forgets_to_close_its_session_still_exits() -> None:
     # pre-join hook this script hangs forever at interpreter exit.
     script = (
         "import anyio\n"
-        "from eica_async.codec import Codec\n"
+        "from eica_async._core.codec import Codec\n"
         "from transports.zenoh import ZenohSettings, ZenohTransport\n"
         "async def main():\n"
         "    t = ZenohTransport(ZenohSettings(), Codec())\n"

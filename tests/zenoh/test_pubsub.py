@@ -11,12 +11,18 @@ import pytest
 import zenoh
 from zenoh_helpers import PATIENCE_S, Recorder, block_loop_until, eventually, synced, transport_pair
 
-from eica_async.bus import Bus
-from eica_async.codec import Codec, Limits
-from eica_async.errors import ClosedError, TransportError
-from eica_async.messages import Action, ReflexAction, Sample
-from eica_async.topics import QoS
-from eica_async.transport import Subscription
+from eica_async import (
+    Action,
+    Bus,
+    ClosedError,
+    Codec,
+    Limits,
+    QoS,
+    ReflexAction,
+    Sample,
+    TransportError,
+)
+from eica_async._core.transport import Subscription
 from transports.zenoh import HandoffSizes, ZenohTransport
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.anyio]

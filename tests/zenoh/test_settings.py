@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 from transports.zenoh import HandoffSizes, TlsSettings, ZenohSettings
 
 pytestmark = pytest.mark.zenoh

@@ -11,8 +11,7 @@ import anyio
 import pytest
 from zenoh_helpers import PATIENCE_S, Recorder, eventually, free_port, synced
 
-from eica_async.codec import Codec
-from eica_async.messages import Sample
+from eica_async import Codec, Sample
 from transports.zenoh import TlsSettings, ZenohSettings, ZenohTransport
 
 pytestmark = [

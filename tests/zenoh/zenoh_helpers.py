@@ -18,8 +18,7 @@ from typing import Any
 
 import anyio
 
-from eica_async.codec import Codec
-from eica_async.messages import Sample
+from eica_async import Codec, Sample
 from transports.zenoh import ZenohSettings, ZenohTransport
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -29,10 +29,8 @@ import anyio
 import structlog
 import zenoh
 
-from eica_async.codec import Codec
-from eica_async.messages import Message, Sample
-from eica_async.runner import precise_loop
-from eica_async.topics import QoS
+from eica_async import Codec, Message, QoS, Sample
+from eica_async._core.runner import precise_loop
 
 from .settings import ZenohSettings
 from .transport import ZenohTransport

@@ -11,7 +11,7 @@ import json
 import sys
 from typing import Any
 
-from eica_async import runner
+from eica_async._core import runner
 
 from .router import DEFAULT_LISTEN, router_settings, serve_router
 from .settings import ZenohSettings
@@ -33,7 +33,7 @@ def register(subparsers: Any) -> None:
 def base_settings(config_path: str | None) -> ZenohSettings | None:
     if config_path is None:
         return None
-    from eica_async.config import load_config
+    from eica_async import load_config
 
     config = load_config(config_path)
     return ZenohSettings.from_mapping(config.transport.zenoh, config.file, "transport.zenoh")
@@ -62,8 +62,8 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m transports.zenoh.cli router ...``: the commands before the entry point exists."""
-    from eica_async.cli import build_parser
-    from eica_async.logs import configure_logging
+    from eica_async._cli.cli import build_parser
+    from eica_async._core.logs import configure_logging
 
     parser = build_parser(plugins="router")
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))

@@ -25,7 +25,7 @@ from typing import Any, Protocol
 
 import structlog
 
-from eica_async.topics import QoS
+from eica_async import QoS
 
 from .settings import HandoffSizes
 

@@ -355,7 +355,7 @@ def run_eica(workdir: Path, messages: int, warmup: int, *, inproc: bool,
     cfg = workdir / ("inproc.toml" if inproc else "zenoh.toml")
     cfg.write_text(_eica_config(inproc, port, messages, warmup), encoding="utf-8")
     limit = messages / RATE_HZ + 60.0
-    eica = [sys.executable, "-m", "eica_async.cli"]
+    eica = [sys.executable, "-m", "eica_async._cli.cli"]
     if inproc:
         argv = [*eica, "run", str(cfg), "--duration", f"{limit:.0f}"]
     else:
@@ -366,8 +366,7 @@ def run_eica(workdir: Path, messages: int, warmup: int, *, inproc: bool,
 
 def message_bytes() -> int:
     """The size of an eica ping on the wire (msgpack map with the type id)."""
-    from eica_async.codec import Codec
-    from eica_async.messages import MessageRegistry
+    from eica_async import Codec, MessageRegistry
 
     codec = Codec(MessageRegistry([PeerPing]))
     return len(codec.encode(PeerPing(2000, 1.5, 1.5, b"x" * PAD)))

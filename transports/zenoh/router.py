@@ -17,7 +17,7 @@ import anyio.abc
 import structlog
 import zenoh
 
-from eica_async.errors import TransportError
+from eica_async import TransportError
 
 from .settings import ZenohSettings
 

@@ -15,9 +15,8 @@ from typing import Any
 
 import zenoh
 
-from eica_async.errors import ConfigError, TransportError
-from eica_async.paths import resolve
-from eica_async.topics import QoS
+from eica_async import ConfigError, QoS, TransportError
+from eica_async._core.paths import resolve
 
 MODES = ("peer", "client", "router")
 

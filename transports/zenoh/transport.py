@@ -25,11 +25,18 @@ import anyio
 import structlog
 import zenoh
 
-from eica_async.codec import Codec
-from eica_async.errors import ClosedError, CodecError, TransportError
-from eica_async.messages import Message
-from eica_async.topics import QoS, intersects, qos_of
-from eica_async.transport import Handler, PresenceHandler, Transport, TransportStats
+from eica_async import (
+    ClosedError,
+    Codec,
+    CodecError,
+    Message,
+    QoS,
+    Transport,
+    TransportError,
+    TransportStats,
+)
+from eica_async._core.topics import intersects, qos_of
+from eica_async._core.transport import Handler, PresenceHandler
 
 from .handoff import Handoff, Inbox
 from .settings import ZenohSettings

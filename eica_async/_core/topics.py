@@ -78,7 +78,7 @@ class Topic(Generic[M]):
 
     Each package declares its topics once (``actors/gaze/topics.py``...) and actors name
     them by import, so a misspelt topic is an ImportError and a wrong message type a mypy
-    error; the graph check at load (``eica_async.graph``) compares producers and consumers.
+    error; the graph check at load (``eica_async._core.graph``) compares producers and consumers.
     ``name`` may be a wildcard (``*``, ``**``, for inputs) or contain ``{actor}``, the
     publishing actor's own name (``action/{actor}``). The category decides the QoS, so no
     two publishers of one key can disagree on it.

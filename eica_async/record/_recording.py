@@ -29,14 +29,14 @@ from typing import IO, Any, NamedTuple
 
 import numpy as np
 
-from .clock import Clock
-from .codec import Codec
-from .errors import CodecError, EicaError
-from .mcap_scan import MAGIC, Scan, scan
-from .mcap_write import ChunkedWriter
-from .messages import Message
-from .topics import intersects
-from .transport import Subscription, Transport
+from .._core.clock import Clock
+from .._core.codec import Codec
+from .._core.errors import CodecError, EicaError
+from .._core.messages import Message
+from .._core.topics import intersects
+from .._core.transport import Subscription, Transport
+from ._mcap_scan import MAGIC, Scan, scan
+from ._mcap_write import ChunkedWriter
 
 PROFILE = "eica"
 METADATA = "eica"

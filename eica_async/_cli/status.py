@@ -21,11 +21,11 @@ from typing import Any
 
 import anyio
 
-from .bus import Bus
-from .creations import reporter_name
-from .messages import ActorStatus, Departures, ExecuterHold, Message, NodeStatus
-from .topics import Category
-from .transport import Transport
+from .._core.bus import Bus
+from .._core.creations import reporter_name
+from .._core.messages import ActorStatus, Departures, ExecuterHold, Message, NodeStatus
+from .._core.topics import Category
+from .._core.transport import Transport
 
 NODE_COLUMNS = ("node", "group", "transport", "actors", "published", "delivered", "rejected",
                 "gaps", "handoff_overflow", "rejected_control", "repeated_creates",

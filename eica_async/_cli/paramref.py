@@ -21,8 +21,8 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-from .actor import Actor
-from .config import (
+from .._core.actor import Actor
+from .._core.config import (
     ActorSpec,
     ClockSpec,
     IntegratorSpec,
@@ -31,8 +31,8 @@ from .config import (
     SwarmSpec,
     TransportSpec,
 )
-from .integrator import ChannelSpec
-from .registry import ComponentRegistry
+from .._core.integrator import ChannelSpec
+from .._core.registry import ComponentRegistry
 
 #: the project's own packages: kinds installed from elsewhere are their authors' to document
 OWN_PACKAGES = ("eica_async", "actors", "transports")

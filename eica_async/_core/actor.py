@@ -87,7 +87,7 @@ class Actor:
     #: a sensor source: replay stands in for it with the recorded inputs
     replay_source: ClassVar[bool] = False
     #: the topics this kind reads (``optional(t)`` for one it does without); the config's
-    #: graph check (``eica_async.graph``) finds a producer for every other one
+    #: graph check (``eica_async._core.graph``) finds a producer for every other one
     input_ports: ClassVar[tuple[InputPort, ...]] = ()
     #: the topics this kind publishes (``publish`` refuses any other); for a motor plan or a
     #: reflex, a ``command`` topic is a channel it acts (``act``) or reacts (``react``) on

@@ -21,7 +21,7 @@ INTEGRATOR_KIND = "eica.integrator"
 
 class ComponentRegistry:
     def __init__(self, kinds: Mapping[str, type[Actor]] | None = None) -> None:
-        from .replay import REPLAY_KIND, ReplaySource  # replay builds on the registry
+        from ..record._replay import REPLAY_KIND, ReplaySource  # replay builds on the registry
 
         self._kinds: dict[str, type[Actor]] = {INTEGRATOR_KIND: ActionIntegrator,
                                                REPLAY_KIND: ReplaySource}

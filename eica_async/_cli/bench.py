@@ -11,17 +11,17 @@ from typing import Any, ClassVar
 
 import anyio
 
-from . import runner
-from .bus import Overflow, Stream
-from .clock import Clock, RealClock, VirtualClock
-from .config import ActorSpec, IntegratorSpec, SwarmConfig, SwarmSpec
-from .executer import Executer
-from .integrator import ChannelSpec
-from .kinds import MotorPlan, Process, Reflex
-from .messages import ReflexAction, Sample
-from .node import Node
-from .registry import ComponentRegistry
-from .topics import Category, Topic, channel
+from .._core import runner
+from .._core.bus import Overflow, Stream
+from .._core.clock import Clock, RealClock, VirtualClock
+from .._core.config import ActorSpec, IntegratorSpec, SwarmConfig, SwarmSpec
+from .._core.executer import Executer
+from .._core.integrator import ChannelSpec
+from .._core.kinds import MotorPlan, Process, Reflex
+from .._core.messages import ReflexAction, Sample
+from .._core.node import Node
+from .._core.registry import ComponentRegistry
+from .._core.topics import Category, Topic, channel
 
 BENCH = Topic(Category.PERCEPT, "bench", Sample)
 BANG = Topic(Category.SENSOR, "bang", Sample)
@@ -107,7 +107,7 @@ def _config(actors: list[ActorSpec], integrator: IntegratorSpec | None = None) -
 def _node(config: SwarmConfig, clock: Clock) -> Node:
     # the config's (in-process) transport through its entry point: eica_async never
     # imports transports/
-    from .swarm import make_node
+    from .._core.swarm import make_node
 
     return make_node(config, registry=ComponentRegistry(KINDS), clock=clock)
 

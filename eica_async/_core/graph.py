@@ -472,7 +472,7 @@ def config_graph(path: str | Path) -> Graph:
 
 def write_picture(config: str | Path, out: str | Path, fmt: str = "") -> Path:
     """Draw the graph of ``config`` into ``out`` (``png`` or ``svg``, from its suffix unless
-    ``fmt`` says): what a report includes (``eica_async.graph.write_picture``)."""
+    ``fmt`` says): what a report includes (``eica_async._core.graph.write_picture``)."""
     target = Path(out)
     kind = fmt or target.suffix.lstrip(".") or "png"
     target.write_bytes(draw(config_graph(config), kind))

@@ -15,11 +15,11 @@ import math
 
 import anyio
 
-from .bus import Bus
-from .clock import Clock, FollowedClock
-from .messages import ClockTick, Message
-from .topics import Category
-from .transport import Subscription
+from .._core.bus import Bus
+from .._core.clock import Clock, FollowedClock
+from .._core.messages import ClockTick, Message
+from .._core.topics import Category
+from .._core.transport import Subscription
 
 CLOCK_NAME = "replay"
 

@@ -39,7 +39,7 @@ from mcap.records import (
     SummaryOffset,
 )
 
-from .mcap_scan import MAGIC
+from ._mcap_scan import MAGIC
 
 # opcode, record length, channel id, sequence, log time, publish time (31 bytes)
 _MESSAGE = struct.Struct("<BQHIQQ")

@@ -21,14 +21,14 @@ from pathlib import Path
 import anyio
 import structlog
 
-from . import runner
+from .._core import runner
+from .._core.config import SwarmConfig, TransportSpec, load_config
+from .._core.errors import EicaError, EscalationError
+from .._core.logs import configure_logging
+from .._core.node import Node, actor_status, raise_if_refused
+from .._core.registry import ComponentRegistry
+from .._core.swarm import TraceWriter, make_node, open_trace
 from .argtypes import non_negative, positive
-from .config import SwarmConfig, TransportSpec, load_config
-from .errors import EicaError, EscalationError
-from .logs import configure_logging
-from .node import Node, actor_status, raise_if_refused
-from .registry import ComponentRegistry
-from .swarm import TraceWriter, make_node, open_trace
 
 log = structlog.get_logger("eica.cli")
 
@@ -235,7 +235,7 @@ def in_one_process_if_virtual(config: SwarmConfig, virtual_flag: bool,
 
 async def _run_node(config: object, registry: ComponentRegistry, virtual: bool | None,
                     args: argparse.Namespace) -> int:
-    from .config import SwarmConfig
+    from .._core.config import SwarmConfig
 
     assert isinstance(config, SwarmConfig)
     node = make_node(config, virtual=virtual, group=args.group, registry=registry)
@@ -323,8 +323,8 @@ def _with_endpoints(config: SwarmConfig, listen: list[str] | None,
 
 async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
                      args: argparse.Namespace) -> int:
-    from .clock import FollowedClock, RealClock
-    from .follow import ClockFollower
+    from .._core.clock import FollowedClock, RealClock
+    from ..record._follow import ClockFollower
 
     clock = FollowedClock() if args.follow_clock else RealClock(args.clock_origin)
     node = make_node(config, virtual=False, group=args.group, registry=registry, clock=clock)
@@ -436,10 +436,10 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
 
 def cmd_status(args: argparse.Namespace) -> int:
-    from .codec import Codec
-    from .messages import MessageRegistry
+    from .._core.codec import Codec
+    from .._core.messages import MessageRegistry
+    from .._core.swarm import make_transport
     from .status import census, render
-    from .swarm import make_transport
 
     config = load_config(args.config, ComponentRegistry.with_plugins())
     transport = make_transport(config, Codec(MessageRegistry.with_plugins()))
@@ -480,8 +480,8 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from .recording import end_summary
-    from .sessions import record, record_remote
+    from ..record._recording import end_summary
+    from ..record._sessions import record, record_remote
 
     if os.path.isdir(args.out):
         raise EicaError(f"--out {args.out}: is a directory; give the path of a file")
@@ -568,7 +568,7 @@ def _failed_name(out: str) -> str:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .sessions import Replayed, diff_report, equivalent, identical, replay
+    from ..record._sessions import Replayed, diff_report, equivalent, identical, replay
 
     registry = ComponentRegistry.with_plugins()
     config = load_config(args.config, registry)
@@ -619,7 +619,7 @@ def cmd_bench_core(args: argparse.Namespace) -> int:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    from .graph import GraphvizMissing, config_graph, render
+    from .._core.graph import GraphvizMissing, config_graph, render
 
     graph = config_graph(args.config)
     try:

@@ -19,17 +19,17 @@ from typing import Any
 import anyio
 import structlog
 
-from .clock import FollowedClock, RealClock
-from .codec import Codec
-from .config import SwarmConfig
-from .errors import ClosedError, TransportError
-from .follow import publish_ticks
-from .messages import MessageRegistry
-from .node import raise_if_refused
-from .recording import Collector, Entry, Recorder, RecordingError, decode_entries, read_entries
-from .registry import ComponentRegistry
-from .replay import InputKeys, TopicDiff, diff, input_patterns, replay_config
-from .swarm import make_node, make_transport
+from .._core.clock import FollowedClock, RealClock
+from .._core.codec import Codec
+from .._core.config import SwarmConfig
+from .._core.errors import ClosedError, TransportError
+from .._core.messages import MessageRegistry
+from .._core.node import raise_if_refused
+from .._core.registry import ComponentRegistry
+from .._core.swarm import make_node, make_transport
+from ._follow import publish_ticks
+from ._recording import Collector, Entry, Recorder, RecordingError, decode_entries, read_entries
+from ._replay import InputKeys, TopicDiff, diff, input_patterns, replay_config
 
 log = structlog.get_logger("eica.sessions")
 

@@ -17,16 +17,16 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from .closeness import difference
-from .codec import Codec
-from .config import ActorSpec, SwarmConfig
-from .kinds import Process
-from .messages import Message
-from .topics import intersects
+from .._core.codec import Codec
+from .._core.config import ActorSpec, SwarmConfig
+from .._core.kinds import Process
+from .._core.messages import Message
+from .._core.topics import intersects
+from ._closeness import difference
 
 if TYPE_CHECKING:
-    from .recording import Entry  # only named in annotations: a node loads no MCAP code
-    from .registry import ComponentRegistry
+    from .._core.registry import ComponentRegistry
+    from ._recording import Entry  # only named in annotations: a node loads no MCAP code
 
 REPLAY_KIND = "eica.replay"
 
