@@ -1,6 +1,16 @@
 """eica-async: an asyncio runtime for the EICA robot-control architecture.
 
-The public face; implementation lives in one module per concept.
+The public face. What an actor, a config or a program that runs a swarm needs is here;
+the rest of the public API is in four modules, each for one kind of user:
+
+- ``eica_async.record``: recordings (write, read, replay, compare);
+- ``eica_async.commands``: for command plugins (the ``eica.commands`` entry point);
+- ``eica_async.lowlevel``: for writing a transport or a benchmark;
+- ``eica_async.native``: the compiled kernels.
+
+Everything under a leading underscore (``eica_async._core``, ``eica_async._cli``,
+``eica_async.record._recording`` ...) is private and may change; ``actors/`` and
+``transports/`` import only the public names (tests/test_import_rules.py).
 """
 
 import sys as _sys
@@ -26,10 +36,12 @@ from ._core.errors import (
     ConfigError,
     EicaError,
     EscalationError,
+    InvalidParameter,
     MessageTooLarge,
     PermissionDenied,
     TransportError,
     UnknownMessageType,
+    require,
 )
 from ._core.executer import Executer
 from ._core.integrator import ActionIntegrator, ChannelSpec, integrate
@@ -60,6 +72,9 @@ from ._core.messages import (
 from ._core.node import Node
 from ._core.paths import ConfigPath, FileOrName
 from ._core.registry import ComponentRegistry
+from ._core.runner import run
+from ._core.schema import build
+from ._core.swarm import make_node
 from ._core.topics import Category, OptionalInput, QoS, Topic, channel, optional
 from ._core.transport import Transport, TransportStats
 
@@ -95,6 +110,7 @@ __all__ = [
     "FollowedClock",
     "InputPort",
     "IntegratorTrace",
+    "InvalidParameter",
     "Kind",
     "Limits",
     "Message",
@@ -126,10 +142,14 @@ __all__ = [
     "TransportStats",
     "UnknownMessageType",
     "VirtualClock",
+    "build",
     "channel",
     "config_from_mapping",
     "integrate",
     "load_config",
+    "make_node",
     "message",
     "optional",
+    "require",
+    "run",
 ]

@@ -5,6 +5,9 @@ functions and ``TYPE_CHECKING`` blocks included), and one class per concept.
   the executer publishes joint states, Robot-Head turns them into the head's pose.
 - ``eica_async`` (the runtime) never imports ``transports`` nor ``actors``: it finds
   both through entry points.
+- ``actors``, ``transports`` and ``examples`` import only the runtime's public API: the
+  names in the ``__all__`` of ``eica_async`` and its public modules, never a private
+  module (a leading underscore: ``eica_async._core``, ``eica_async.record._sessions``).
 - One ``HeadPose`` and one ``JointState`` class in the product code.
 """
 
@@ -70,12 +73,73 @@ def test_import_rules(package: str, forbidden: tuple[str, ...]) -> None:
     assert _offences(package, forbidden) == []
 
 
+def _is_private(module: str) -> bool:
+    parts = module.split(".")
+    return parts[0] == "eica_async" and any(p.startswith("_") and not p.startswith("__")
+                                            for p in parts[1:])
+
+
+def _public_modules() -> dict[str, set[str]]:
+    """Each public module of eica_async and the names in its ``__all__``."""
+    out: dict[str, set[str]] = {}
+    for p in _sources("eica_async"):
+        module = _module_of(p)
+        if _is_private(module) or p.name == "__main__.py":
+            continue
+        names = {"*"}  # no __all__ (eica_async.native re-exports the extension's names)
+        for node in ast.parse(p.read_text(encoding="utf-8")).body:
+            if (isinstance(node, ast.Assign) and isinstance(node.value, ast.List)
+                    and any(isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets)):
+                names = {e.value for e in node.value.elts if isinstance(e, ast.Constant)}
+        out[module] = names
+    return out
+
+
+def _reaches_past_the_public_api(package: str) -> list[str]:
+    public = _public_modules()
+    bad = []
+    for p in _sources(package):
+        tree = ast.parse(p.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                found = [(a.name, "") for a in node.names if a.name.startswith("eica_async")]
+            elif isinstance(node, ast.ImportFrom) and not node.level and node.module and (
+                    node.module == "eica_async" or node.module.startswith("eica_async.")):
+                found = [(node.module, a.name) for a in node.names]
+            else:
+                continue
+            for module, name in found:
+                if _is_private(module) or module not in public:
+                    bad.append(f"{p.relative_to(ROOT)}:{node.lineno}: {module} is private")
+                elif (name and "*" not in public[module] and name not in public[module]
+                      and f"{module}.{name}" not in public):
+                    bad.append(f"{p.relative_to(ROOT)}:{node.lineno}: {module}.{name} "
+                               "is not in its __all__")
+    return bad
+
+
+@pytest.mark.parametrize("package", ["actors", "transports", "examples"])
+def test_the_application_uses_only_the_public_api(package: str) -> None:
+    assert _sources(package), package
+    assert _reaches_past_the_public_api(package) == []
+
+
+def test_the_public_api_rule_sees_a_private_import(tmp_path: Path) -> None:
+    public = _public_modules()
+    assert {"eica_async", "eica_async.record", "eica_async.commands", "eica_async.lowlevel",
+            "eica_async.native"} <= set(public)
+    assert "Process" in public["eica_async"]
+    assert _is_private("eica_async._core.node") and _is_private("eica_async.record._replay")
+    assert _is_private("eica_async._native") and not _is_private("eica_async.record")
+
+
 def test_the_rule_reader_sees_relative_and_lazy_imports(tmp_path: Path) -> None:
     # the reader itself: a rule that finds nothing must be because there is nothing
     hits = {m for _, m in _imports(ROOT / "actors" / "gaze" / "perception.py")}
     assert "actors.robovie.topics" in hits      # absolute
     assert "actors.gaze.topics" in hits         # relative (from .topics import ...)
-    assert "eica_async._core.swarm" in {m for _, m in _imports(ROOT / "eica_async" / "bench.py")}
+    bench = ROOT / "eica_async" / "_cli" / "bench.py"
+    assert "eica_async._core.swarm" in {m for _, m in _imports(bench)}
 
 
 def _classes(name: str) -> list[str]:

@@ -11,7 +11,8 @@ import json
 import sys
 from typing import Any
 
-from eica_async._core import runner
+from eica_async import run
+from eica_async.commands import cancel_on_signals, die_with_parent
 
 from .router import DEFAULT_LISTEN, router_settings, serve_router
 from .settings import ZenohSettings
@@ -43,7 +44,7 @@ def cmd_router(args: argparse.Namespace) -> int:
     import anyio
 
     if args.die_with_parent is not None:
-        runner.die_with_parent(args.die_with_parent)
+        die_with_parent(args.die_with_parent)
     settings = router_settings(base_settings(args.config), args.listen or ())
 
     def ready(zid: str) -> None:
@@ -53,17 +54,16 @@ def cmd_router(args: argparse.Namespace) -> int:
 
     async def main() -> None:
         async with anyio.create_task_group() as tg:
-            await tg.start(runner.cancel_on_signals, tg.cancel_scope)
+            await tg.start(cancel_on_signals, tg.cancel_scope)
             await serve_router(settings, ready)
 
-    runner.run(main)
+    run(main)
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m transports.zenoh.cli router ...``: the commands before the entry point exists."""
-    from eica_async._cli.cli import build_parser
-    from eica_async._core.logs import configure_logging
+    from eica_async.commands import build_parser, configure_logging
 
     parser = build_parser(plugins="router")
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
