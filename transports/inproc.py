@@ -12,8 +12,7 @@ from collections import defaultdict
 import structlog
 
 from eica_async import ClosedError, Codec, CodecError, Message, QoS, Transport, TransportStats
-from eica_async._core.topics import intersects
-from eica_async._core.transport import Handler, PresenceHandler
+from eica_async.lowlevel import Handler, PresenceHandler, intersects
 
 log = structlog.get_logger("eica.transport.inproc")
 

@@ -33,7 +33,7 @@ from actors.evaluation.store import RunStore, fingerprint
 from actors.scenario import NOISE_LEVELS, load_config
 from eica_async import ComponentRegistry, ConfigError, EicaError
 from eica_async import load_config as load_swarm_config
-from eica_async._cli.argtypes import non_negative, non_negative_int, positive
+from eica_async.commands import non_negative, non_negative_int, positive
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -11,9 +11,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from eica_async import ConfigError, ConfigPath
-from eica_async._core.errors import require
-from eica_async._core.schema import build
+from eica_async import ConfigError, ConfigPath, build, require
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_CONFIG = ROOT / "configs" / "evaluation.toml"

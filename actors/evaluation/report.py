@@ -39,7 +39,7 @@ def write_report(out: str | Path, ev: Evaluation, cfg: EvaluationConfig,
 
 def _graph(folder: Path, gaze_config: Path) -> str:
     """The swarm the runs started, drawn (``eica graph``): the file name, or why there is none."""
-    from eica_async._core.graph import GraphvizMissing, write_picture
+    from eica_async.commands import GraphvizMissing, write_picture
 
     try:
         return write_picture(gaze_config, folder / "graph.svg").name

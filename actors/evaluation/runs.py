@@ -35,8 +35,7 @@ from actors.scenario.generator import generate_for_seed
 from actors.scenario.model import intervals_array
 from eica_async import Category, ComponentRegistry, IntegratorTrace, Message
 from eica_async import load_config as load_swarm_config
-from eica_async._core.logs import configure_logging
-from eica_async._core.runner import exit_with
+from eica_async.commands import configure_logging, exit_with
 
 
 @dataclass(frozen=True, slots=True)

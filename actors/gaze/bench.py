@@ -24,11 +24,9 @@ from actors.gaze.motorplans import FollowGaze, PlanInputs
 from actors.gaze.session import DEFAULT_CONFIG, with_scenario
 from actors.gaze.speaking import SpectralSpeechDetector
 from actors.scenario import Scenario, builtin_scenario
-from eica_async import ComponentRegistry, Node, load_config
-from eica_async._core.runner import run as run_node
-from eica_async._core.scheduler import StepFn
-from eica_async._core.supervision import Handle
-from eica_async._core.swarm import make_node
+from eica_async import ComponentRegistry, Node, load_config, make_node
+from eica_async import run as run_node
+from eica_async.lowlevel import Handle, StepFn
 
 _ANGLES = np.radians(np.arange(6) * 60.0)
 LAYOUT: FloatArray = np.vstack(

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from eica_async import ActorSpec
-from eica_async._core.schema import build
+from eica_async import ActorSpec, build
 
 from .attention import AttentionMapProcess
 from .perception import Confirming, GazeMapProcess, HumanHead, RobotHead, Speaking

@@ -8,8 +8,7 @@ EicaError
 
 from __future__ import annotations
 
-from eica_async import EicaError
-from eica_async._core.errors import InvalidParameter, require
+from eica_async import EicaError, InvalidParameter, require
 
 __all__ = ["GazeInputError", "InvalidParameter", "require"]
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from actors.gaze._arrays import FloatArray, IntArray, as_float, is_float3
 from actors.gaze.errors import require
-from eica_async import _native
+from eica_async import native as _native
 
 
 @dataclass(frozen=True, slots=True)

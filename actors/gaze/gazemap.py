@@ -30,7 +30,7 @@ import numpy as np
 
 from actors.gaze._arrays import FloatArray, IntArray, as_float
 from actors.gaze.errors import GazeInputError, require
-from eica_async import _native
+from eica_async import native as _native
 
 
 @dataclass(frozen=True, slots=True)

@@ -14,7 +14,7 @@ from typing import Any
 from actors.gaze._arrays import FloatArray, as_bool, as_float
 from actors.gaze.errors import GazeInputError, require
 from actors.gaze.headpose import FittedPose, HeadFitParams, PoseFit
-from eica_async import _native
+from eica_async import native as _native
 
 
 class HeadTracker:

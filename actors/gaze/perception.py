@@ -14,7 +14,8 @@ import numpy as np
 from actors.robovie.kinematics import HeadKinematics
 from actors.robovie.model import DEFAULT_MODEL, RobovieModel
 from actors.robovie.topics import JOINTS
-from eica_async import ConfigPath, InputPort, Process, Sample, Topic, _native, optional
+from eica_async import ConfigPath, InputPort, Process, Sample, Topic, optional
+from eica_async import native as _native
 
 from ._arrays import as_float
 from .confirming import NodDetector, NodParams

@@ -32,10 +32,10 @@ from eica_async import (
     Message,
     SwarmConfig,
     load_config,
+    make_node,
+    run,
 )
-from eica_async._core.node import raise_if_refused
-from eica_async._core.runner import run
-from eica_async._core.swarm import make_node
+from eica_async.lowlevel import raise_if_refused
 
 from .run import GazeRun
 

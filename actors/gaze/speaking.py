@@ -26,7 +26,7 @@ import numpy as np
 
 from actors.gaze._arrays import FloatArray, as_float
 from actors.gaze.errors import require
-from eica_async import _native
+from eica_async import native as _native
 
 
 class SpeechDetector(Protocol):

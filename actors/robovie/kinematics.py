@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from eica_async import _native
+from eica_async import native as _native
 
 from .model import RobovieModel
 

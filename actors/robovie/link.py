@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eica_async import _native
+from eica_async import native as _native
 
 from .bus import SimulatedBus
 from .faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind

@@ -34,7 +34,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from eica_async import _native
+from eica_async import native as _native
 
 from .servo import Addr
 

@@ -17,9 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from eica_async import ConfigError, ConfigPath
-from eica_async._core.errors import require
-from eica_async._core.schema import build
+from eica_async import ConfigError, ConfigPath, build, require
 
 from .faults import FaultConfig
 

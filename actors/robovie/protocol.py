@@ -29,7 +29,8 @@ import struct
 from collections.abc import Iterable, Sequence
 from typing import NamedTuple
 
-from eica_async import EicaError, _native
+from eica_async import EicaError
+from eica_async import native as _native
 
 HEADER = b"\xff\xff\xfd\x00"
 BROADCAST_ID = 0xFE

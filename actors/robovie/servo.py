@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eica_async import _native
+from eica_async import native as _native
 
 from .model import RAD_S_PER_VELOCITY_UNIT, JointSpec
 

@@ -19,7 +19,7 @@ from actors.scenario.metrics import Tolerances, angle_to
 from actors.scenario.model import Scenario
 from actors.scenario.params import DEFAULT_CONFIG, load_config
 from eica_async import EicaError
-from eica_async._cli.argtypes import positive
+from eica_async.commands import positive
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

@@ -13,9 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from eica_async import ConfigError
-from eica_async._core.config import merge
-from eica_async._core.schema import build
+from eica_async import ConfigError, build
+from eica_async.lowlevel import merge
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "configs" / "scenario.toml"
 Vec = tuple[float, ...]

@@ -17,8 +17,7 @@ from actors.evaluation.measure import head_figures
 from actors.gaze.player import PlayerParams, load_source
 from actors.scenario import Scenario, Tolerances
 from actors.scenario import load_config as load_scenario_config
-from eica_async import SwarmConfig
-from eica_async._core.schema import build
+from eica_async import SwarmConfig, build
 
 from .errors import ViewerError
 from .outputs import HeadSeries

@@ -35,11 +35,16 @@ import time
 from pathlib import Path
 from typing import NamedTuple
 
-from eica_async import Codec, ComponentRegistry, MessageRegistry, SwarmConfig, load_config
-from eica_async._core.runner import run
-from eica_async._core.swarm import make_node
-from eica_async.record._recording import Recorder
-from eica_async.record._sessions import record, replay
+from eica_async import (
+    Codec,
+    ComponentRegistry,
+    MessageRegistry,
+    SwarmConfig,
+    load_config,
+    make_node,
+    run,
+)
+from eica_async.record import Recorder, record, replay
 
 from .behaviour import scenario_of
 

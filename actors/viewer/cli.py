@@ -11,8 +11,8 @@ from typing import Any
 
 from actors.scenario import Scenario
 from eica_async import ComponentRegistry, EicaError, SwarmConfig, load_config
-from eica_async._cli.argtypes import positive
-from eica_async.record._recording import read_entries
+from eica_async.commands import positive
+from eica_async.record import read_entries
 
 from .behaviour import PLAYER_KIND, default_tolerances, scenario_of
 from .rerun_view import write_rrd

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from eica_async import Codec, IntegratorTrace, Message, MessageRegistry
-from eica_async.record._recording import Entry, decode_entries
+from eica_async.record import Entry, decode_entries
 
 #: the robot's head pose: Robot-Head's percept (its one source); recordings made before
 #: the executer stopped publishing one have it on ``state/head_pose``

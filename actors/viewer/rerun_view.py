@@ -27,7 +27,7 @@ import rerun as rr
 from actors.evaluation.truth import human_truth_at
 from actors.gaze.messages import Flag, GazeMapState, MarkerFrame
 from actors.scenario import Scenario, Tolerances, behaviour_series
-from eica_async.record._recording import read_entries
+from eica_async.record import read_entries
 
 from .outputs import HUMAN_HEAD, ROBOT_HEAD, RunMessages
 

@@ -61,7 +61,7 @@ class Child:
 def node_argv(config_path: str, group: str, extra: Sequence[str] = (),
               node_extra: Sequence[str] = ()) -> list[str]:
     """``extra``: options of ``eica`` itself; ``node_extra``: options of ``eica node``."""
-    return [sys.executable, "-m", "eica_async._cli.cli", *extra, "node", config_path, "--group", group,
+    return [sys.executable, "-m", "eica_async", *extra, "node", config_path, "--group", group,
             *node_extra]
 
 
@@ -70,7 +70,7 @@ def router_argv(config_path: str, listen: Sequence[str], extra: Sequence[str] = 
     """``eica router`` (a command plugin of the zenoh transport) for ``config_path``;
     ``extra`` goes before the command (``--log-level``...), ``options`` after it."""
     listens = [a for ep in listen for a in ("--listen", ep)]
-    return [sys.executable, "-m", "eica_async._cli.cli", *extra, "router", "--config", config_path,
+    return [sys.executable, "-m", "eica_async", *extra, "router", "--config", config_path,
             *listens, *options]
 
 

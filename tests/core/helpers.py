@@ -16,9 +16,9 @@ from eica_async import (
     SwarmConfig,
     VirtualClock,
     channel,
+    run,
 )
 from eica_async._core.config import IntegratorSpec, SwarmSpec
-from eica_async._core.runner import run
 from transports.inproc import InProcTransport
 
 HEAD = channel("head")

@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def _start(trace: Path, log: Path) -> subprocess.Popen[bytes]:
     with log.open("wb") as err:
         return subprocess.Popen(
-            [sys.executable, "-m", "eica_async._cli.cli", "run",
+            [sys.executable, "-m", "eica_async", "run",
              str(ROOT / "configs" / "example.toml"), "--trace", str(trace)],
             cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
 
@@ -58,7 +58,7 @@ def test_signal_stops_the_swarm_cleanly(tmp_path: Path, sig: signal.Signals) -> 
 def test_virtual_run_with_duration(tmp_path: Path) -> None:
     trace = tmp_path / "t.jsonl"
     out = subprocess.run(
-        [sys.executable, "-m", "eica_async._cli.cli", "run", str(ROOT / "configs" / "example.toml"),
+        [sys.executable, "-m", "eica_async", "run", str(ROOT / "configs" / "example.toml"),
          "--virtual", "--duration", "3", "--trace", str(trace)],
         cwd=ROOT, capture_output=True, timeout=300, check=False)
     assert out.returncode == 0, out.stderr
@@ -68,14 +68,14 @@ def test_virtual_run_with_duration(tmp_path: Path) -> None:
 def test_bad_config_is_a_clear_error(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text('[clock]\nmode = "warp"\n')
-    out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "run", str(bad)],
+    out = subprocess.run([sys.executable, "-m", "eica_async", "run", str(bad)],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 2
     assert "bad.toml: clock.mode: expected one of" in out.stderr
 
 
 def test_a_bad_log_level_is_a_usage_error() -> None:
-    from eica_async._cli.cli import build_parser
+    from eica_async.commands import build_parser
 
     with pytest.raises(SystemExit) as info:
         build_parser().parse_args(["--log-level", "loud", "run", "x.toml"])
@@ -85,7 +85,7 @@ def test_a_bad_log_level_is_a_usage_error() -> None:
 
 SECOND_SIGNAL = """
 import os, signal, anyio
-from eica_async import runner
+from eica_async._core import runner
 
 async def main():
     async with anyio.create_task_group() as tg:
@@ -125,7 +125,7 @@ def test_a_second_signal_while_stopping_does_not_break_the_clean_stop(
 
 STUCK_STOP = """
 import os, signal, time, anyio
-from eica_async import runner
+from eica_async._core import runner
 
 runner.STOP_GRACE_S = 1.0
 
@@ -164,7 +164,7 @@ def test_a_stop_that_hangs_ends_the_process_with_the_stacks_that_held_it() -> No
 ])
 def test_out_of_range_numbers_are_usage_errors(argv: list[str],
                                               capsys: pytest.CaptureFixture[str]) -> None:
-    from eica_async._cli.cli import build_parser
+    from eica_async.commands import build_parser
 
     with pytest.raises(SystemExit) as info:
         build_parser().parse_args(argv)
@@ -173,7 +173,7 @@ def test_out_of_range_numbers_are_usage_errors(argv: list[str],
 
 
 def _eica_run(*argv: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "run",
+    return subprocess.run([sys.executable, "-m", "eica_async", "run",
                            str(ROOT / "configs" / "example.toml"), *argv], cwd=ROOT,
                           capture_output=True, text=True, timeout=timeout, check=False)
 

@@ -10,10 +10,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from eica_async import Action
+from eica_async.record import Entry, Replayed, equivalent
 from eica_async.record._closeness import difference
-from eica_async.record._recording import Entry
 from eica_async.record._replay import diff
-from eica_async.record._sessions import Replayed, _codec, equivalent
+from eica_async.record._sessions import _codec
 
 
 def _action(value: float, channel: str = "head") -> Action:

@@ -74,7 +74,7 @@ def test_a_zero_integrator_rate_is_one_line_and_exit_2_before_anything_runs(
 
     bad = tmp_path / "bad.toml"
     bad.write_text(f'extends = "{ROOT / "configs" / "example.toml"}"\n[integrator]\nrate_hz = 0\n')
-    out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "run", str(bad), "--virtual",
+    out = subprocess.run([sys.executable, "-m", "eica_async", "run", str(bad), "--virtual",
                           "--duration", "1"], cwd=tmp_path, capture_output=True, text=True,
                          timeout=300, check=False)
     assert out.returncode == 2

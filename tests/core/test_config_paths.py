@@ -108,11 +108,11 @@ def test_the_gaze_swarm_records_from_any_directory(tmp_path: Path) -> None:
     """The bug this pins: `eica record` from outside the checkout failed at the executer's
     start (``configs/robovie2.toml`` read from the working directory), with a traceback."""
     out = subprocess.run(
-        [sys.executable, "-m", "eica_async._cli.cli", "record", str(ROOT / "configs" / "gaze.toml"),
+        [sys.executable, "-m", "eica_async", "record", str(ROOT / "configs" / "gaze.toml"),
          "--out", "g.mcap", "--virtual", "--duration", "1"],
         cwd=tmp_path, capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 0, out.stderr
-    from eica_async.record._recording import read_entries
+    from eica_async.record import read_entries
 
     entries, meta = read_entries(tmp_path / "g.mcap")
     assert entries and meta["outcome"] == "completed"

@@ -5,9 +5,8 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-from eica_async import ComponentRegistry, load_config
-from eica_async._core.runner import run
-from eica_async._core.swarm import TraceWriter, make_node
+from eica_async import ComponentRegistry, load_config, make_node, run
+from eica_async._core.swarm import TraceWriter
 
 ROOT = Path(__file__).resolve().parents[2]
 

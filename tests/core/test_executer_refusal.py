@@ -20,8 +20,8 @@ from eica_async import (
     Topic,
     channel,
     config_from_mapping,
+    make_node,
 )
-from eica_async._core.swarm import make_node
 
 BAD = [{"yaw": math.nan, "pitch": 0.0}, {"yaw": 0.1, "pitch": 1e308},
        {"yaw": math.inf}, {"yaw": 2.0}]  # the last: beyond the example head's 1.5 rad

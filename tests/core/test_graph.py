@@ -189,7 +189,7 @@ def test_graph_drawings() -> None:
 
 @pytest.mark.timeout(300)  # a Python process starts: a minute on a loaded machine
 def test_eica_graph_prints_the_text_and_refuses_a_bad_config(tmp_path: Path) -> None:
-    out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "graph",
+    out = subprocess.run([sys.executable, "-m", "eica_async", "graph",
                           str(ROOT / "configs" / "example.toml")],
                          capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 0, out.stderr
@@ -197,7 +197,7 @@ def test_eica_graph_prints_the_text_and_refuses_a_bad_config(tmp_path: Path) -> 
     bad = tmp_path / "bad.toml"
     bad.write_text('[swarm]\nrobot = "t"\n[[actors]]\nkind = "example.startle"\n'
                    'name = "startle"\n', encoding="utf-8")
-    out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "graph", str(bad)],
+    out = subprocess.run([sys.executable, "-m", "eica_async", "graph", str(bad)],
                          capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 2
     assert out.stderr.strip() == (

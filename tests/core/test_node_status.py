@@ -18,11 +18,11 @@ from eica_async import (
     RealClock,
     SwarmConfig,
     VirtualClock,
+    run,
 )
 from eica_async._cli.status import census, render
 from eica_async._core.config import SchedulingSpec, SwarmSpec
 from eica_async._core.messages import NodeStatus
-from eica_async._core.runner import run
 from tests.core.helpers import KINDS
 from transports.inproc import InProcTransport
 

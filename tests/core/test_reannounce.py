@@ -27,10 +27,10 @@ from eica_async import (
     Transport,
     TransportStats,
     VirtualClock,
+    run,
 )
 from eica_async._core.config import SchedulingSpec, SwarmSpec
-from eica_async._core.runner import run
-from eica_async._core.transport import Handler, PresenceHandler, Subscription
+from eica_async.lowlevel import Handler, PresenceHandler, Subscription
 from tests.core.helpers import KINDS, ProbeParams
 from transports.inproc import InProcTransport
 

@@ -9,14 +9,14 @@ import sys
 import time
 from pathlib import Path
 
-from eica_async.record._recording import read_entries
+from eica_async.record import read_entries
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 def _record(cwd: Path, config: Path, *extra: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "eica_async._cli.cli", "record", str(config), "--out", "g.mcap",
+        [sys.executable, "-m", "eica_async", "record", str(config), "--out", "g.mcap",
          "--virtual", "--duration", "1", *extra],
         cwd=cwd, capture_output=True, text=True, timeout=300, check=False)
 
@@ -78,7 +78,7 @@ def _stop_once_started(cwd: Path, *args: str) -> tuple[int, float, str]:
     (exit code, seconds the stop took, what it wrote on stderr)."""
     log = cwd / "stderr.log"
     with log.open("wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "eica_async._cli.cli", "--log-level", "info",
+        proc = subprocess.Popen([sys.executable, "-m", "eica_async", "--log-level", "info",
                                  *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
     try:
         deadline = time.monotonic() + 300.0

@@ -11,10 +11,8 @@ from pathlib import Path
 import pytest
 
 from actors.viewer.cli import cmd_view, register
-from eica_async import ComponentRegistry, load_config
-from eica_async._core.runner import run
-from eica_async.record._recording import read_entries
-from eica_async.record._sessions import record
+from eica_async import ComponentRegistry, load_config, run
+from eica_async.record import read_entries, record
 
 ROOT = Path(__file__).resolve().parents[2]
 

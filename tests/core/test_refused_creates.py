@@ -49,7 +49,7 @@ def test_a_bad_value_in_a_setup_component_is_a_config_error_at_load(
 
 
 def _eica(*argv: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "eica_async._cli.cli", *argv], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "eica_async", *argv], capture_output=True,
                           text=True, timeout=300, check=False)
 
 
@@ -96,7 +96,7 @@ def test_a_run_with_a_refused_create_fails(tmp_path: Path) -> None:
 
 @pytest.mark.timeout(300)
 def test_a_recording_with_a_refused_create_is_a_failed_one(tmp_path: Path) -> None:
-    from eica_async.record._recording import read_entries
+    from eica_async.record import read_entries
 
     path = _with_late_clash(tmp_path)
     rec = tmp_path / "r.mcap"

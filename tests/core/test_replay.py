@@ -8,11 +8,10 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from eica_async import ComponentRegistry, SwarmConfig, load_config
-from eica_async._core.runner import run
-from eica_async.record._recording import RecordingError, read_entries
+from eica_async import ComponentRegistry, SwarmConfig, load_config, run
+from eica_async.record import RecordingError, Replayed, identical, read_entries, record, replay
 from eica_async.record._replay import diff
-from eica_async.record._sessions import Replayed, _codec, identical, record, replay
+from eica_async.record._sessions import _codec
 
 ROOT = Path(__file__).resolve().parents[2]
 REGISTRY = ComponentRegistry.with_plugins()

@@ -9,10 +9,9 @@ from typing import Any
 
 import pytest
 
-from eica_async import ComponentRegistry, load_config
-from eica_async._cli.cli import build_parser
-from eica_async._core.runner import run
-from eica_async.record._sessions import record
+from eica_async import ComponentRegistry, load_config, run
+from eica_async.commands import build_parser
+from eica_async.record import record
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "configs" / "example.toml"

@@ -9,7 +9,7 @@ import anyio
 import anyio.lowlevel
 
 from eica_async._core.scheduler import _wait_anyio
-from eica_async._core.supervision import Handle
+from eica_async.lowlevel import Handle
 
 
 def _handle() -> types.SimpleNamespace:

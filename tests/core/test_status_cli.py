@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.mark.timeout(300)  # a Python process starts: a minute on a loaded machine
 def test_no_actor_found_is_exit_1_with_a_hint() -> None:
-    out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "status",
+    out = subprocess.run([sys.executable, "-m", "eica_async", "status",
                           str(ROOT / "configs" / "example.toml"), "--wait", "0.2"],
                          capture_output=True, text=True, timeout=300, check=False)
     assert out.returncode == 1

@@ -12,7 +12,7 @@ DISTRIBUTED = ROOT / "configs" / "example-distributed.toml"
 
 
 def _run(*extra: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "eica_async._cli.cli", "run", str(DISTRIBUTED),
+    return subprocess.run([sys.executable, "-m", "eica_async", "run", str(DISTRIBUTED),
                            "--virtual", *extra],
                           cwd=ROOT, capture_output=True, text=True, timeout=300, check=False)
 

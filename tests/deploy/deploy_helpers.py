@@ -20,7 +20,7 @@ ROUTER_ENDPOINT = "tcp/127.0.0.1:7447"
 
 def eica(*args: str) -> list[str]:
     """``eica ARGS`` from the checkout (works before the package is installed)."""
-    return [sys.executable, "-m", "eica_async._cli.cli", *args]
+    return [sys.executable, "-m", "eica_async", *args]
 
 
 def router_cmd(*args: str) -> list[str]:

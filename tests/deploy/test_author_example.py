@@ -33,7 +33,7 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def eica(site: Path, cwd: Path, *args: str, timeout: float) -> dict[str, Any]:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(site), str(ROOT)])
-    done = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", *args], cwd=cwd, env=env,
+    done = subprocess.run([sys.executable, "-m", "eica_async", *args], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=timeout)
     assert done.returncode == 0, done.stderr[-2000:]
     lines = [json.loads(x) for x in done.stdout.splitlines() if x.startswith('{"ended_by"')]

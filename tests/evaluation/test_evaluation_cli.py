@@ -135,7 +135,7 @@ def test_sigterm_keeps_the_finished_runs_writes_a_partial_report_and_resume_ends
     """SIGTERM once the first run is stored: exit 143, a report marked partial with the
     count, the workers gone; ``--resume`` then runs only the missing run."""
     out = tmp_path / "r"
-    cmd = [sys.executable, "-m", "eica_async._cli.cli", "evaluate", "--out", str(out),
+    cmd = [sys.executable, "-m", "eica_async", "evaluate", "--out", str(out),
            "--scenarios", "1", "2", "--levels", "--duration", "10", "--jobs", "1",
            "--no-progress"]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)

@@ -21,7 +21,7 @@ import pytest
 from actors.scenario import MARKER_NAMES, Scenario, generate, load_config, read_scenario
 from actors.viewer.outputs import RunMessages
 from eica_async._cli.cli import main
-from eica_async.record._recording import read_entries
+from eica_async.record import read_entries
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT_AT = np.array([1.2, 0.5, 0.0])

@@ -15,7 +15,7 @@ from actors.gaze.attention import AttentionParams, GazeInference, attended_focus
 from actors.gaze.gazefocus import GazeFocusParams
 from actors.scenario.generator import FORWARD, LEFT, head_keys
 from actors.scenario.motion import direction_from, min_jerk, yaw_pitch
-from eica_async._core.errors import InvalidParameter
+from eica_async import InvalidParameter
 
 HEAD = np.array([1.0, 0.0, 1.6])
 PARTS = [(0.62, 0.30, 0.83), (0.62, 0.45, 0.83), (0.62, 0.60, 0.83), (0.45, 0.40, 0.85),

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from actors.gaze import GazeInputError, HeadFitParams
 from actors.gaze.gazefocus import GazeFocusParams, gaze_focus
 from actors.gaze.gazemap import GazeMap, GazeMapParams
-from eica_async import _native
+from eica_async import native as _native
 from tests.gaze import oracle_gazefocus, oracle_gazemap
 from tests.gaze.oracle_humanhead import OracleHumanHead
 from tests.gaze.test_gaze_headpose import LAYOUT, rotation

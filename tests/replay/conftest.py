@@ -25,9 +25,9 @@ from actors.viewer import (
     default_tolerances,
     scenario_of,
 )
-from eica_async import ComponentRegistry, Message, SwarmConfig
-from eica_async._core.runner import run
-from eica_async.record._sessions import Replayed, diff_summary, equivalent, identical, replay
+from eica_async import ComponentRegistry, Message, SwarmConfig, run
+from eica_async.record import Replayed, equivalent, identical, replay
+from eica_async.record._sessions import diff_summary
 
 from .golden import GOLDEN, golden_config
 

@@ -18,9 +18,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from eica_async import ComponentRegistry, SwarmConfig, load_config
-from eica_async._core.runner import run
-from eica_async.record._sessions import record
+from eica_async import ComponentRegistry, SwarmConfig, load_config, run
+from eica_async.record import record
 
 ROOT = Path(__file__).resolve().parents[2]
 DATA = ROOT / "tests" / "data"

@@ -8,10 +8,9 @@ import dataclasses
 import anyio
 import pytest
 
-from eica_async import Codec, ComponentRegistry, FollowedClock, Sample, load_config
-from eica_async._core.runner import run
+from eica_async import Codec, ComponentRegistry, FollowedClock, Sample, load_config, run
+from eica_async.record import replay
 from eica_async.record._recording import Collector
-from eica_async.record._sessions import replay
 from transports.inproc import InProcTransport
 
 from .golden import GOLDEN, ROOT

@@ -10,13 +10,10 @@ from typing import Any
 import pytest
 from mcap.reader import make_reader
 
-from eica_async import ComponentRegistry, Node, SwarmConfig, load_config
-from eica_async._cli.cli import build_parser
-from eica_async._core.runner import run
-from eica_async._core.swarm import make_node
+from eica_async import ComponentRegistry, Node, SwarmConfig, load_config, make_node, run
+from eica_async.commands import build_parser
+from eica_async.record import RecordingError, read_entries, record
 from eica_async.record import _sessions as sessions_module
-from eica_async.record._recording import RecordingError, read_entries
-from eica_async.record._sessions import record
 
 from .conftest import ReplayThrough
 

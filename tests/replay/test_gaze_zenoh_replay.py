@@ -11,9 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from eica_async import ComponentRegistry, load_config
-from eica_async._core.runner import run
-from eica_async.record._sessions import record
+from eica_async import ComponentRegistry, load_config, run
+from eica_async.record import record
 
 from .conftest import ReplayThrough
 from .golden import ROOT

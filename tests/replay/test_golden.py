@@ -7,7 +7,7 @@ import math
 import pytest
 from mcap.reader import make_reader
 
-from eica_async.record._recording import read_entries
+from eica_async.record import read_entries
 
 from .conftest import ReplayThrough
 from .golden import GOLDEN

@@ -17,11 +17,10 @@ from mcap.records import Channel, Chunk, ChunkIndex, MessageIndex, Metadata, Sta
 from mcap.stream_reader import StreamReader, get_chunk_data_stream
 from mcap.writer import CompressionType, Writer
 
-from eica_async import Codec, ComponentRegistry, MessageRegistry, load_config
-from eica_async._core.runner import run
-from eica_async._core.swarm import make_node
+from eica_async import Codec, ComponentRegistry, MessageRegistry, load_config, make_node, run
+from eica_async.record import Recorder, read_entries
 from eica_async.record._mcap_write import ChunkedWriter
-from eica_async.record._recording import Collector, Recorder, read_entries
+from eica_async.record._recording import Collector
 
 from .golden import ROOT
 

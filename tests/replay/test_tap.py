@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from eica_async import Codec, ComponentRegistry, MessageRegistry, load_config
-from eica_async._core.runner import run
-from eica_async._core.swarm import make_node
+from eica_async import Codec, ComponentRegistry, MessageRegistry, load_config, make_node, run
 from eica_async.record._recording import Collector
 
 from .golden import ROOT

@@ -12,10 +12,9 @@ from rerun.chunk import RrdReader
 
 from actors.viewer import default_tolerances, scenario_of, write_rrd
 from actors.viewer.cli import cmd_view, register
-from eica_async import Codec, ComponentRegistry, MessageRegistry
-from eica_async._core.runner import run
-from eica_async.record._recording import read_entries, to_json
-from eica_async.record._sessions import record
+from eica_async import Codec, ComponentRegistry, MessageRegistry, run
+from eica_async.record import read_entries, record
+from eica_async.record._recording import to_json
 
 from .golden import GOLDEN, golden_config
 

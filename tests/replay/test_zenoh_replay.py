@@ -14,10 +14,8 @@ from pathlib import Path
 import anyio
 import pytest
 
-from eica_async import ComponentRegistry, SwarmConfig, load_config
-from eica_async._core.runner import run
-from eica_async._core.swarm import make_node
-from eica_async.record._recording import read_entries
+from eica_async import ComponentRegistry, SwarmConfig, load_config, make_node, run
+from eica_async.record import read_entries
 from eica_async.record._sessions import record_remote
 
 from .conftest import ReplayThrough
@@ -134,7 +132,7 @@ def _followers(config_path: Path, config: SwarmConfig, here: str,
             if group == here:
                 continue
             # --die-with-parent: a test killed by its timeout leaves no node behind
-            p = _Proc([sys.executable, "-m", "eica_async._cli.cli", "--log-level", "info", "node",
+            p = _Proc([sys.executable, "-m", "eica_async", "--log-level", "info", "node",
                        str(config_path), "--group", group, "--follow-clock",
                        "--die-with-parent", str(os.getpid())], tmp / f"{group}.log")
             procs.append(p)

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from eica_async import _native
+from eica_async import native as _native
 
 from actors.robovie import protocol as p
 from actors.robovie.link import LinkStats

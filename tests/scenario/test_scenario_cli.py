@@ -42,7 +42,7 @@ def test_bad_input_is_one_eica_line_and_exit_2(tmp_path: Path) -> None:
                  ["scenario", "generate", "--builtin", "9", "--out", str(tmp_path / "x")],
                  ["scenario", "import", "--format", "csv", "--mapping", str(mapping),
                   str(tmp_path / "missing.csv"), "--out", str(tmp_path / "o.mcap")]):
-        out = subprocess.run([sys.executable, "-m", "eica_async._cli.cli", *argv],
+        out = subprocess.run([sys.executable, "-m", "eica_async", *argv],
                              capture_output=True, text=True, timeout=300, check=False)
         assert out.returncode == 2, (argv, out.stderr)
         err = out.stderr.strip().splitlines()

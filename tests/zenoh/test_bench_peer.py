@@ -39,8 +39,7 @@ def test_the_receiver_ends_the_run_with_its_figures() -> None:
     """The in-process pipeline in virtual time: the receiver's result is what end_run got."""
     import anyio
 
-    from eica_async import ComponentRegistry, config_from_mapping
-    from eica_async._core.swarm import make_node
+    from eica_async import ComponentRegistry, config_from_mapping, make_node
 
     registry = ComponentRegistry(peer.COMPONENTS)
     config = config_from_mapping({

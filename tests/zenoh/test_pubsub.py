@@ -22,7 +22,7 @@ from eica_async import (
     Sample,
     TransportError,
 )
-from eica_async._core.transport import Subscription
+from eica_async.lowlevel import Subscription
 from transports.zenoh import HandoffSizes, ZenohTransport
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.anyio]

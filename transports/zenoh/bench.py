@@ -30,7 +30,7 @@ import structlog
 import zenoh
 
 from eica_async import Codec, Message, QoS, Sample
-from eica_async._core.runner import precise_loop
+from eica_async.lowlevel import precise_loop
 
 from .settings import ZenohSettings
 from .transport import ZenohTransport

@@ -355,7 +355,7 @@ def run_eica(workdir: Path, messages: int, warmup: int, *, inproc: bool,
     cfg = workdir / ("inproc.toml" if inproc else "zenoh.toml")
     cfg.write_text(_eica_config(inproc, port, messages, warmup), encoding="utf-8")
     limit = messages / RATE_HZ + 60.0
-    eica = [sys.executable, "-m", "eica_async._cli.cli"]
+    eica = [sys.executable, "-m", "eica_async"]
     if inproc:
         argv = [*eica, "run", str(cfg), "--duration", f"{limit:.0f}"]
     else:

@@ -16,7 +16,7 @@ from typing import Any
 import zenoh
 
 from eica_async import ConfigError, QoS, TransportError
-from eica_async._core.paths import resolve
+from eica_async.lowlevel import resolve
 
 MODES = ("peer", "client", "router")
 

@@ -35,8 +35,7 @@ from eica_async import (
     TransportError,
     TransportStats,
 )
-from eica_async._core.topics import intersects, qos_of
-from eica_async._core.transport import Handler, PresenceHandler
+from eica_async.lowlevel import Handler, PresenceHandler, intersects, qos_of
 
 from .handoff import Handoff, Inbox
 from .settings import ZenohSettings
