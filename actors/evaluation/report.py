@@ -16,6 +16,7 @@ import numpy as np
 from actors.evaluation.config import BEHAVIOURS, EvaluationConfig
 from actors.evaluation.evaluate import Evaluation
 from actors.evaluation.figures import LABELS, write_figures
+from actors.evaluation.store import plain
 from actors.evaluation.summary import results_json
 
 FILES = ("report.md", "results.json")
@@ -290,14 +291,14 @@ def _definitions(r: dict[str, Any]) -> str:
 
 def _plain(value: Any) -> Any:
     """JSON-ready: numpy scalars and arrays as Python values, NaN as null."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+    return plain(value, _json_leaf)
+
+
+def _json_leaf(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return _plain(value.tolist())
     if isinstance(value, np.generic):
-        return _plain(value.item())
+        return _json_leaf(value.item())
     if isinstance(value, float) and not np.isfinite(value):
         return None
     return value

@@ -19,7 +19,7 @@ import hashlib
 import json
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -186,11 +186,17 @@ def _read(path: Path) -> dict[str, Any]:
         raise EvaluationError(f"{path}: unreadable ({exc}); remove it to run it again") from None
 
 
-def _plain(value: Any) -> Any:
+def plain(value: Any, leaf: Callable[[Any], Any]) -> Any:
+    """``value`` with its dicts (keys as strings), lists and tuples rebuilt, and every other
+    value through ``leaf`` (the report's JSON and the store's differ only there)."""
     if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
+        return {str(k): plain(v, leaf) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+        return [plain(v, leaf) for v in value]
+    return leaf(value)
+
+
+def _stored(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return {"__ndarray__": value.tolist(), "dtype": str(value.dtype)}
     if isinstance(value, np.generic):
@@ -198,6 +204,10 @@ def _plain(value: Any) -> Any:
     if isinstance(value, Path):
         return str(value)
     return value
+
+
+def _plain(value: Any) -> Any:
+    return plain(value, _stored)
 
 
 def _array(value: Any) -> Any:

@@ -10,21 +10,11 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
+from actors.evaluation import stats
 from actors.evaluation.config import BEHAVIOURS, EvaluationConfig
 from actors.evaluation.errors import EvaluationError
 from actors.evaluation.evaluate import Evaluation
 from actors.evaluation.runs import RunResult
-from actors.evaluation.stats import (
-    behaviour_error,
-    fit_polynomial,
-    growth_ratio,
-    inverse_snr,
-    rejection,
-    rejection_slope,
-    summarize,
-    table1,
-    worst_ratio,
-)
 from actors.scenario import NOISE_LEVELS
 
 # The paper's evaluation: 6 scenarios x (1 + 20 levels), each at least 180 s of robot time.
@@ -49,7 +39,7 @@ def results_json(ev: Evaluation, cfg: EvaluationConfig) -> dict[str, Any]:
     out["fits"] = _fits(out["noise"], cfg)
     out["findings"] = _findings(out["noise"], cfg)
     out.update(_timing(ev))
-    out["explainer_looks_at_robot"] = summarize(
+    out["explainer_looks_at_robot"] = stats.summarize(
         [r.metrics["human_looks_at_robot"] for r in reported if r.level == 0.0]).as_dict()
     out["truth"] = {r.scenario: r.truth or "the generator's true head pose"
                     for r in reported if r.level == 0.0}
@@ -93,7 +83,7 @@ def _table(runs: Sequence[RunResult], cfg: EvaluationConfig) -> dict[str, Any]:
     clean = {r.scenario: r.metrics for r in runs if r.level == 0.0}
     if not clean:
         return {}
-    t = table1(clean, BEHAVIOURS)
+    t = stats.table1(clean, BEHAVIOURS)
     table: dict[str, Any] = {}
     for b, s in t.items():
         row: dict[str, Any] = {**s.as_dict(), "hh": cfg.reference.get(b),
@@ -108,17 +98,17 @@ def _table(runs: Sequence[RunResult], cfg: EvaluationConfig) -> dict[str, Any]:
 def _noise(runs: Sequence[RunResult], cfg: EvaluationConfig) -> dict[str, Any]:
     levels = sorted({r.level for r in runs})
     noise: dict[str, Any] = {"levels": levels,
-                             "inverse_snr": inverse_snr(levels).tolist()}
+                             "inverse_snr": stats.inverse_snr(levels).tolist()}
     for b in BEHAVIOURS:
         means, stds = [], []
         for lv in levels:
-            s = summarize([r.metrics[b] for r in runs if r.level == lv])
+            s = stats.summarize([r.metrics[b] for r in runs if r.level == lv])
             means.append(s.mean)
             stds.append(s.std)
         entry: dict[str, Any] = {"mean": means, "std": stds,
                                  "n": [sum(r.level == lv for r in runs) for lv in levels]}
         if b in cfg.reference:
-            entry["error"] = behaviour_error(means, cfg.reference[b]).tolist()
+            entry["error"] = stats.behaviour_error(means, cfg.reference[b]).tolist()
         noise[b] = entry
     return noise
 
@@ -130,7 +120,7 @@ def _fits(noise: dict[str, Any], cfg: EvaluationConfig) -> dict[str, Any]:
         if b not in cfg.reference or len(x) < 4:
             continue
         y = noise[b]["error"]
-        lin, quad = fit_polynomial(x, y, 1), fit_polynomial(x, y, 2)
+        lin, quad = stats.fit_polynomial(x, y, 1), stats.fit_polynomial(x, y, 2)
         fits[b] = {"x": "inverse_snr", "y": "error", "linear": lin.as_dict(),
                    "quadratic": quad.as_dict(),
                    "better": "quadratic" if quad.adjusted_r2 > lin.adjusted_r2 else "linear"}
@@ -146,14 +136,14 @@ def _findings(noise: dict[str, Any], cfg: EvaluationConfig) -> dict[str, Any]:
         if b not in cfg.reference:
             continue
         err = noise[b]["error"]
-        worst, at = worst_ratio(lv, err)
-        entry: dict[str, Any] = {"growth": growth_ratio(lv, err), "worst_ratio": worst,
+        worst, at = stats.worst_ratio(lv, err)
+        entry: dict[str, Any] = {"growth": stats.growth_ratio(lv, err), "worst_ratio": worst,
                                  "worst_level": at, "slower_at_every_level": worst < 1.0}
         noisy = sum(0 < x <= cfg.goals.rejection_below + 1e-12 for x in lv)
         if noisy:
-            entry["rejection"] = rejection(lv, err, cfg.goals.rejection_below)
+            entry["rejection"] = stats.rejection(lv, err, cfg.goals.rejection_below)
         if noisy >= 2:  # a line through 0 and one noisy level says nothing of its scatter
-            slope, se = rejection_slope(lv, err, cfg.goals.rejection_below)
+            slope, se = stats.rejection_slope(lv, err, cfg.goals.rejection_below)
             entry["rejection_slope"], entry["rejection_slope_se"] = slope, se
         found[b] = entry
     return found
