@@ -44,7 +44,7 @@ RUNTIME_SECTIONS: tuple[tuple[str, type], ...] = (
     ("actors[i]", ActorSpec),
 )
 
-_ROOT = str(Path(__file__).resolve().parents[1]) + os.sep
+_ROOT = str(Path(__file__).resolve().parents[2]) + os.sep
 _UNIT_PREFIX = re.compile(r"^([A-Za-z%/°^0-9]{1,8}):\s+")
 _SUFFIX_UNITS = (("_db_per_s", "dB/s"), ("_deg_per_s", "deg/s"), ("_rad_per_s", "rad/s"),
                  ("_m_per_s", "m/s"), ("_per_s", "1/s"), ("_ms", "ms"), ("_s", "s"),

@@ -19,7 +19,7 @@ from typing import NewType
 
 from .errors import ConfigError
 
-BUILTIN = Path(__file__).resolve().parents[1] / "configs"
+BUILTIN = Path(__file__).resolve().parents[2] / "configs"
 
 ConfigPath = NewType("ConfigPath", str)
 """A field type for ``schema.build``: an existing file named in a config, resolved
