@@ -219,7 +219,7 @@ def _best_virtual_s(scene: Scenario, duration_s: float, repeats: int,
 
 def bench_gaze(duration_s: float = 60.0, realtime_s: float = 10.0, scenario: int = 1,
                repeats: int = 3) -> dict[str, Any]:
-    """The whole gaze swarm (every actor, the integrator, the executer and its servo bus)
+    """The whole gaze swarm (every actor, the integrator, the executer and its servo line)
     driven by the 460 Hz marker stream of builtin scenario ``scenario``, in one process.
 
     - ``robot_s_per_wall_s``: virtual seconds per wall second of a ``duration_s`` run, best

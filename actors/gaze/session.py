@@ -1,7 +1,7 @@
 """One run of the full gaze swarm on a scenario, in virtual time, and what it did.
 
 The swarm is exactly the one ``configs/gaze.toml`` describes (the same actors,
-integrator, executer and servo bus as a live run); only the scenario player's
+integrator, executer and servo line as a live run); only the scenario player's
 input is swapped for the scenario given, and the run's outputs are taken from
 the bus: the robot's head pose from the joint states the executer published
 (the robot's kinematics, at the executer's stamps), and the motor plans'

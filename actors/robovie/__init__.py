@@ -1,10 +1,10 @@
-"""Robovie II: the robot model, head kinematics, a simulated Dynamixel Protocol 2.0 servo bus,
+"""Robovie II: the robot model, head kinematics, a simulated Dynamixel Protocol 2.0 servo line,
 the hardware abstraction the executer drives, and the safety governor.
 
 Wiring for the executer actor::
 
     model = RobovieModel.load("configs/robovie2.toml")
-    backend = SimulatedBusBackend(model, model.faults, seed=0)
+    backend = SimulatedServoBackend(model, model.faults, seed=0)
     state = backend.connect(now)
     governor = SafetyGovernor(model, watchdog_s=0.2, estop_mode="hold")
     governor.reset(now, state.positions)
@@ -22,10 +22,10 @@ from typing import TYPE_CHECKING
 from actors._lazy import lazy_names as _lazy_names
 
 # Names load on first use (PEP 562): a node that only needs the message types
-# (actors.robovie.messages) must not pay for the servo bus, the HAL and the bench.
+# (actors.robovie.messages) must not pay for the servo line, the HAL and the bench.
 _WHERE = {
-    "bench_bus": "bench",
-    "SimulatedBus": "bus",
+    "bench_servo_line": "bench",
+    "SimulatedServoLine": "servoline",
     "FaultConfig": "faults",
     "FaultLog": "faults",
     "InjectedFault": "faults",
@@ -34,21 +34,21 @@ _WHERE = {
     "BackendHealth": "hal",
     "ExecuterBackend": "hal",
     "ServoState": "hal",
-    "SimulatedBusBackend": "hal",
+    "SimulatedServoBackend": "hal",
     "StopMode": "hal",
     "HeadKinematics": "kinematics",
     "head_pose": "kinematics",
     "neck_angles_for_target": "kinematics",
     "LinkStats": "link",
     "SerialLink": "link",
-    "BusEvent": "master",
-    "BusMaster": "master",
+    "LineEvent": "master",
+    "LineMaster": "master",
     "CycleReport": "master",
     "Detected": "master",
     "ServoHealth": "master",
     "JOINT_NAMES": "model",
     "NECK_JOINTS": "model",
-    "BusSpec": "model",
+    "LineSpec": "model",
     "HeadGeometry": "model",
     "JointSpec": "model",
     "RobovieModel": "model",
@@ -70,24 +70,24 @@ _WHERE = {
 }
 
 if TYPE_CHECKING:
-    from .bench import bench_bus
-    from .bus import SimulatedBus
+    from .bench import bench_servo_line
     from .faults import FaultConfig, FaultLog, InjectedFault, InjectedKind
     from .hal import (
         BackendError,
         BackendHealth,
         ExecuterBackend,
         ServoState,
-        SimulatedBusBackend,
+        SimulatedServoBackend,
         StopMode,
     )
     from .kinematics import HeadKinematics, head_pose, neck_angles_for_target
     from .link import LinkStats, SerialLink
-    from .master import BusEvent, BusMaster, CycleReport, Detected, ServoHealth
-    from .model import JOINT_NAMES, NECK_JOINTS, BusSpec, HeadGeometry, JointSpec, RobovieModel
+    from .master import CycleReport, Detected, LineEvent, LineMaster, ServoHealth
+    from .model import JOINT_NAMES, NECK_JOINTS, HeadGeometry, JointSpec, LineSpec, RobovieModel
     from .protocol import CrcError, FramingError, Packet, ProtocolError, StreamParser
     from .safety import EstopMode, GovernorStats, Mode, Reject, SafetyGovernor, Targets
     from .servo import Addr, HwError, ServoBank, SimulatedServo
+    from .servoline import SimulatedServoLine
 
 
 __getattr__ = _lazy_names(__name__, _WHERE, globals())
@@ -98,9 +98,6 @@ __all__ = [
     "Addr",
     "BackendError",
     "BackendHealth",
-    "BusEvent",
-    "BusMaster",
-    "BusSpec",
     "CrcError",
     "CycleReport",
     "Detected",
@@ -116,6 +113,9 @@ __all__ = [
     "InjectedFault",
     "InjectedKind",
     "JointSpec",
+    "LineEvent",
+    "LineMaster",
+    "LineSpec",
     "LinkStats",
     "Mode",
     "Packet",
@@ -127,13 +127,13 @@ __all__ = [
     "ServoBank",
     "ServoHealth",
     "ServoState",
-    "SimulatedBus",
-    "SimulatedBusBackend",
     "SimulatedServo",
+    "SimulatedServoBackend",
+    "SimulatedServoLine",
     "StopMode",
     "StreamParser",
     "Targets",
-    "bench_bus",
+    "bench_servo_line",
     "head_pose",
     "neck_angles_for_target",
 ]

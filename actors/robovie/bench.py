@@ -1,6 +1,6 @@
-"""Benchmarks of the servo bus (wall clock is read here, and only here).
+"""Benchmarks of the servo line (wall clock is read here, and only here).
 
-``bench_bus()`` returns the figures for ``eica bench bus --json``:
+``bench_servo_line()`` returns the figures for ``eica bench servo-line --json``:
 
 - ``virtual_cycles_per_s``: full 11-joint cycles (sync write of the goals + sync
   read of 20 bytes per servo; every packet encoded, framed, CRC-checked and
@@ -12,7 +12,7 @@
   twelve 0.25 s windows (see ``realtime_cpu_percent``).
 - ``command_to_servo_p99_us``: real-clock latency through the executer actor: from
   its step taking a head command off its input stream to that cycle's sync-write
-  packet reaching the simulated bus, p99 over 2,000 cycles.
+  packet reaching the simulated servo line, p99 over 2,000 cycles.
 - ``governor_to_servo_p99_us``: the same from goals handed to ``SafetyGovernor.step``
   to the sync-write packet leaving the master onto the simulated link.
 - ``link_transfer_us``: the simulated link's own transfer time of that sync-write
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .hal import SimulatedBusBackend
+from .hal import SimulatedServoBackend
 from .model import RobovieModel
 from .protocol import Instruction
 from .safety import SafetyGovernor
@@ -51,10 +51,10 @@ def virtual_cycles_per_s(model: RobovieModel, cycles: int = 5_000, repeats: int 
 
 def _virtual_cycles(model: RobovieModel, cycles: int, repeats: int) -> tuple[float, float]:
     """(best cycles per wall second, best cycles per CPU second of this process)."""
-    backend = SimulatedBusBackend(model, seed=0)
+    backend = SimulatedServoBackend(model, seed=0)
     master = backend.master
     goals = list(_goal_sequence(model, 1000))  # rows, so the loop does not index numpy
-    dt = model.bus.cycle_s
+    dt = model.servo_line.cycle_s
     master.cycle(0.0, goals[0])  # warm the caches
     best, best_cpu = 0.0, 0.0
     k = 0
@@ -78,7 +78,7 @@ def realtime_cpu_percent(model: RobovieModel, hz: float = 200.0, seconds: float 
     and no context switch in it); such a stop lands in one window and does not move the
     median, while every cycle of every window still does all its work.
     """
-    backend = SimulatedBusBackend(model, seed=0)
+    backend = SimulatedServoBackend(model, seed=0)
     master = backend.master
     goals = list(_goal_sequence(model, 1000))
     period = 1.0 / hz
@@ -100,13 +100,13 @@ def realtime_cpu_percent(model: RobovieModel, hz: float = 200.0, seconds: float 
 
 def command_to_servo_us(model: RobovieModel, cycles: int = 2000) -> tuple[float, float]:
     """(p99 µs from governor input to the goal packet on the bus, link transfer µs)."""
-    backend = SimulatedBusBackend(model, seed=0)
+    backend = SimulatedServoBackend(model, seed=0)
     state = backend.connect(0.0)
     gov = SafetyGovernor(model, watchdog_s=0.2)
     gov.reset(0.0, state.positions)
-    dt = model.bus.cycle_s
+    dt = model.servo_line.cycle_s
     samples = np.empty(cycles)
-    bus = backend.bus
+    bus = backend.line
     for k in range(cycles):
         now = (k + 1) * dt
         cmd = {"neck_yaw": 0.5 * np.sin(k * 0.01), "neck_pitch": -0.1}
@@ -136,7 +136,7 @@ def _run_sync(coro: Coroutine[Any, Any, None]) -> None:
 def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) -> float:
     """p99 µs, real clock, through the executer ACTOR: from its step taking a head command
     (a gaze target) off its input stream to that cycle's sync-write packet reaching the
-    simulated bus (IK, safety governor, goal conversion, packet encoding and CRC, link)."""
+    simulated servo line (IK, safety governor, goal conversion, packet encoding and CRC, link)."""
     from eica_async import ActorContext, Bus, Category, ChannelCommand, ConfigPath, VirtualClock
     from transports.inproc import InProcTransport
 
@@ -150,7 +150,7 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
               else RobovieExecuterParams(model=ConfigPath(config)))
     ex = RobovieExecuter(ctx, params)
     _run_sync(ex.on_start())
-    sim = ex.backend.bus  # type: ignore[attr-defined]
+    sim = ex.backend.line  # type: ignore[attr-defined]
     arrived: list[float] = []
     receive = sim.receive
 
@@ -178,8 +178,8 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
     return float(np.percentile(samples, 99) * 1e6)
 
 
-def bench_bus(config: str | None = None) -> dict[str, float]:
-    """The figures of ``eica bench bus --json``; ``command_to_servo_p99_us`` is measured
+def bench_servo_line(config: str | None = None) -> dict[str, float]:
+    """The figures of ``eica bench servo-line --json``; ``command_to_servo_p99_us`` is measured
     through the executer actor, ``governor_to_servo_p99_us`` from the governor on."""
     model = RobovieModel.load() if config is None else RobovieModel.load(config)
     p99, transfer = command_to_servo_us(model)

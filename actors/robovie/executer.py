@@ -4,7 +4,7 @@ It takes the integrator's command per channel and the reflexes' overrides
 (priority path), turns a head gaze target into neck angles, passes everything
 through the safety governor (limits on position, velocity and acceleration,
 watchdog, latched e-stop, commander loss, faulted servos) and writes the
-result on the servo bus; every cycle it publishes the joint states (Robot-Head
+result on the servo line; every cycle it publishes the joint states (Robot-Head
 turns them into the head's pose: one source of it).
 """
 
@@ -26,7 +26,7 @@ from eica_async import (
     Topic,
 )
 
-from .hal import ExecuterBackend, ServoState, SimulatedBusBackend, StopMode
+from .hal import ExecuterBackend, ServoState, SimulatedServoBackend, StopMode
 from .kinematics import HeadKinematics
 from .messages import JointState
 from .model import DEFAULT_MODEL, RobovieModel
@@ -60,7 +60,7 @@ class RobovieExecuter(Executer):
         p: RobovieExecuterParams = self.params
         self.model = RobovieModel.load(p.model)
         self.kin = HeadKinematics(self.model)
-        self.backend: ExecuterBackend = SimulatedBusBackend(self.model, seed=p.seed)
+        self.backend: ExecuterBackend = SimulatedServoBackend(self.model, seed=p.seed)
         self.state: ServoState = self.backend.connect(self.now)
         self.governor = SafetyGovernor(self.model, p.watchdog_s, EstopMode(p.estop_mode),
                                        initial=self.state.positions)

@@ -1,8 +1,8 @@
-"""Fault injection for the simulated bus: what to inject (config), the seeded dice, the truth log.
+"""Fault injection for the simulated servo line: what to inject (config), the seeded dice, the truth log.
 
 The link injects drops and corruptions, the bus injects late answers (time-outs)
 and hardware errors (overload, overheating). Every injected fault is written to a
-``FaultLog`` as ground truth, so tests can check that the ``BusMaster`` detected
+``FaultLog`` as ground truth, so tests can check that the ``LineMaster`` detected
 each one within the bus cycle it happened in.
 """
 
@@ -47,19 +47,19 @@ class FaultConfig:
         known = {"drop_p", "corrupt_p", "corrupt_bits", "timeout_p", "overload_p", "overheat_p"}
         for key in d:
             if key not in known:
-                raise ConfigError(file, f"bus.faults.{key}", f"one of {sorted(known)}", key)
+                raise ConfigError(file, f"servo_line.faults.{key}", f"one of {sorted(known)}", key)
         probs: dict[str, float] = {}
         for key in sorted(known - {"corrupt_bits"}):
             v = d.get(key, 0.0)
             bad = isinstance(v, bool) or not isinstance(v, int | float)
             if bad or not math.isfinite(v) or not 0.0 <= v <= 1.0:
-                raise ConfigError(file, f"bus.faults.{key}", "a probability in [0, 1]", v)
+                raise ConfigError(file, f"servo_line.faults.{key}", "a probability in [0, 1]", v)
             probs[key] = float(v)
         bits = d.get("corrupt_bits", 1)
         # CRC-16 (x+1)(x^15+x+1) catches every 1-, 2- and 3-bit error in packets < 4 KiB;
         # more flips could slip through, which would make detection a matter of luck.
         if isinstance(bits, bool) or not isinstance(bits, int) or not 1 <= bits <= 3:
-            raise ConfigError(file, "bus.faults.corrupt_bits", "an integer in [1, 3]", bits)
+            raise ConfigError(file, "servo_line.faults.corrupt_bits", "an integer in [1, 3]", bits)
         return cls(corrupt_bits=bits, **probs)
 
 

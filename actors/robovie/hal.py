@@ -2,21 +2,21 @@
 
 ``ExecuterBackend`` is the seam: connect, apply joint goals, read joint state
 (positions, velocities, servo errors), safe stop (hold or torque off), reboot a
-servo, health. ``SimulatedBusBackend`` implements it as
-``BusMaster`` → ``SerialLink`` (virtual time, fault injection) → ``SimulatedBus``
+servo, health. ``SimulatedServoBackend`` implements it as
+``LineMaster`` → ``SerialLink`` (virtual time, fault injection) → ``SimulatedServoLine``
 (Protocol 2.0 servos). Goals only come in as ``safety.Targets`` (the governor's
 output), and are clamped once more to each servo's raw limits here; the servos
 clamp to their own Min/Max Position Limit registers as a third line.
 
 WHERE A REAL SERIAL BACKEND GOES (not provided; nothing here pretends to be one):
-the same ``BusMaster`` runs unchanged over a real port. What is needed is a class
+the same ``LineMaster`` runs unchanged over a real port. What is needed is a class
 implementing ``master.Link`` over ``serial.Serial(port, baud, timeout=0)``:
 ``send(data, t)`` writes and flushes the packet and returns the real (monotonic)
 time its last byte is out (``t + len·10/baud``); ``read_until(deadline)`` reads
 what is in the OS buffer until the real clock passes ``deadline``;
 ``clear_rx()`` is ``reset_input_buffer()``; ``transfer_time`` as in ``SerialLink``.
-A ``RealBusBackend`` would then be this module's ``SimulatedBusBackend`` minus the
-construction of the simulated bus and link, taking that link, and the clock's
+A ``RealServoBackend`` would then be this module's ``SimulatedServoBackend`` minus the
+construction of the simulated servo line and link, taking that link, and the clock's
 ``now()`` for times. ``serial_sim`` shows the ROBOTIS SDK speaking to our servos, so
 the packets are the ones real Protocol 2.0 servos (Dynamixel X series, with the IDs,
 zero offsets and limits of ``configs/robovie2.toml``) accept.
@@ -34,13 +34,13 @@ import numpy as np
 
 from eica_async import EicaError
 
-from .bus import SimulatedBus
 from .faults import Dice, FaultConfig, FaultLog
 from .link import LinkStats, SerialLink
-from .master import BusEvent, BusMaster, ServoHealth
+from .master import LineEvent, LineMaster, ServoHealth
 from .model import RAD_PER_COUNT, RAD_S_PER_VELOCITY_UNIT, RobovieModel
 from .safety import Targets
 from .servo import Addr, ServoBank, servo_params
+from .servoline import SimulatedServoLine
 
 
 class BackendError(EicaError):
@@ -63,7 +63,7 @@ class ServoState(NamedTuple):
     fresh: np.ndarray  # (n,) bool: read this cycle
     hardware_error: np.ndarray  # (n,) int, read-only: latched Hardware Error Status (0: none)
     torque_on: bool
-    events: tuple[BusEvent, ...]  # faults detected this cycle
+    events: tuple[LineEvent, ...]  # faults detected this cycle
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,7 +75,7 @@ class BackendHealth:
 
 
 class ExecuterBackend(ABC):
-    """What the executer actor drives; the simulated bus is one implementation."""
+    """What the executer actor drives; the simulated servo line is one implementation."""
 
     @abstractmethod
     def connect(self, now: float) -> ServoState:
@@ -101,7 +101,7 @@ class ExecuterBackend(ABC):
     def health(self) -> BackendHealth: ...
 
 
-class SimulatedBusBackend(ExecuterBackend):
+class SimulatedServoBackend(ExecuterBackend):
     """The executer backend over the simulated Protocol 2.0 bus."""
 
     def __init__(
@@ -117,12 +117,12 @@ class SimulatedBusBackend(ExecuterBackend):
         dice = Dice(np.random.default_rng(seed))
         self.fault_log = FaultLog()
         q0 = np.zeros(len(model.joints)) if initial is None else np.asarray(initial, dtype=float)
-        bank = ServoBank([servo_params(j, float(q), model.bus.return_delay_s)
-                          for j, q in zip(model.joints, q0, strict=True)], model.bus.cycle_s)
-        self.bus = SimulatedBus(bank, model.bus.cycle_s, faults, dice, self.fault_log)
-        self.link = SerialLink(self.bus, model.bus.baud, faults, dice, self.fault_log)
-        self.master = BusMaster(self.link, model.servo_ids, model.bus.cycle_s,
-                                model.bus.timeout_margin_s, model.bus.return_delay_s)
+        bank = ServoBank([servo_params(j, float(q), model.servo_line.return_delay_s)
+                          for j, q in zip(model.joints, q0, strict=True)], model.servo_line.cycle_s)
+        self.line = SimulatedServoLine(bank, model.servo_line.cycle_s, faults, dice, self.fault_log)
+        self.link = SerialLink(self.line, model.servo_line.baud, faults, dice, self.fault_log)
+        self.master = LineMaster(self.link, model.servo_ids, model.servo_line.cycle_s,
+                                model.servo_line.timeout_margin_s, model.servo_line.return_delay_s)
         self._zero = np.array([j.zero_raw for j in model.joints], dtype=float)
         self._dir = np.array([j.direction for j in model.joints], dtype=float)
         self._dir_rad = self._dir * RAD_PER_COUNT

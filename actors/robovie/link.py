@@ -25,8 +25,8 @@ import numpy as np
 
 from eica_async import native as _native
 
-from .bus import SimulatedBus
 from .faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind
+from .servoline import SimulatedServoLine
 
 
 @dataclass(slots=True)
@@ -74,13 +74,13 @@ class SerialLink(_native.SimLink):
 
     def __init__(
         self,
-        bus: SimulatedBus,
+        line: SimulatedServoLine,
         baud: int,
         faults: FaultConfig | None = None,
         dice: Dice | None = None,
         log: FaultLog | None = None,
     ) -> None:
-        self.bus = bus
+        self.line = line
         self._dice = dice or Dice(np.random.default_rng(0))
         self.log = log if log is not None else FaultLog()
         self.faults = faults or FaultConfig()

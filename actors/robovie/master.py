@@ -3,7 +3,7 @@
 One ``cycle`` is what the executer does each bus cycle: a sync write of the goal
 positions, then a sync read of 20 bytes from address 116 (goal position, tick, moving,
 moving status, PWM, current, present velocity, present position) from every servo. Faults
-are detected inside that cycle and reported as ``BusEvent``s and in the per-servo
+are detected inside that cycle and reported as ``LineEvent``s and in the per-servo
 ``ServoHealth`` record:
 
 - no valid status before the deadline → ``NO_RESPONSE`` (drops, time-outs,
@@ -59,7 +59,7 @@ class Detected(enum.Enum):
 
 
 @dataclass(frozen=True, slots=True)
-class BusEvent:
+class LineEvent:
     t: float
     servo_id: int
     kind: Detected
@@ -75,19 +75,19 @@ class ServoHealth:
     writes_blocked: bool  # True from a hardware error until a successful reboot
     ok_reads: int
     faults: Mapping[str, int]  # count per ``Detected`` value
-    last_event: BusEvent | None
+    last_event: LineEvent | None
 
 
 # One cycle's outcome: t_start, t_end, overrun, and the (n,) arrays fresh (bool), goal_raw,
-# present_raw, velocity_raw (int32, last known), events (tuple[BusEvent, ...]).
+# present_raw, velocity_raw (int32, last known), events (tuple[LineEvent, ...]).
 CycleReport = _native.CycleReport
 
 
-def _event(t: float, servo_id: int, kind: str, detail: str) -> BusEvent:
-    return BusEvent(t, servo_id, Detected(kind), detail)
+def _event(t: float, servo_id: int, kind: str, detail: str) -> LineEvent:
+    return LineEvent(t, servo_id, Detected(kind), detail)
 
 
-class BusMaster(_native.BusMaster):
+class LineMaster(_native.BusMaster):
     """Master for servos ``ids`` (in joint order) on one link (see ``_native.BusMaster`` for
     ``cycle``, ``write_goals``, ``read_state``, ``ping``, ``read``, ``write``, ``reboot``,
     ``sync_write``, ``sync_read`` and ``hardware_errors``)."""
@@ -99,7 +99,7 @@ class BusMaster(_native.BusMaster):
         cycle_s: float,
         timeout_margin_s: float = 0.0005,
         return_delay_s: float = 0.0,
-    ) -> BusMaster:
+    ) -> LineMaster:
         return super().__new__(cls, link, list(ids), cycle_s, timeout_margin_s,
                                return_delay_s, _event)
 

@@ -82,7 +82,7 @@ class HeadGeometry:
 
 
 @dataclass(frozen=True, slots=True)
-class BusSpec:
+class LineSpec:
     baud: int
     cycle_s: float
     return_delay_s: float
@@ -95,7 +95,7 @@ class RobovieModel:
 
     joints: tuple[JointSpec, ...]
     head: HeadGeometry
-    bus: BusSpec
+    servo_line: LineSpec
     faults: FaultConfig
     source: str
 
@@ -122,11 +122,11 @@ class RobovieModel:
         ids = [j.servo_id for j in joints]
         if len(set(ids)) != len(ids):
             raise ConfigError(file, "joints.*.id", "unique servo ids", ids)
-        h, b = top.head, top.bus
+        h, b = top.head, top.servo_line
         return cls(
             joints=joints,
             head=HeadGeometry(neck_base=h.neck_base_m, eye_offset=h.eye_offset_m),
-            bus=BusSpec(b.baud, b.cycle_s, b.return_delay_s, b.timeout_margin_s),
+            servo_line=LineSpec(b.baud, b.cycle_s, b.return_delay_s, b.timeout_margin_s),
             faults=FaultConfig.from_mapping(b.faults, file),
             source=file,
         )
@@ -229,8 +229,8 @@ class _Head:
 
 
 @dataclass(frozen=True, slots=True)
-class _Bus:
-    """``[bus]``; its ``faults`` table is FaultConfig's to check (it names its own keys)."""
+class _Line:
+    """``[servo_line]``; its ``faults`` table is FaultConfig's to check (it names its own keys)."""
 
     baud: int
     cycle_s: float
@@ -239,7 +239,7 @@ class _Bus:
     faults: dict[str, Any]
 
     def __post_init__(self) -> None:
-        require(self.baud in VALID_BAUDS, "bus", "baud", f"one of {VALID_BAUDS}", self.baud)
+        require(self.baud in VALID_BAUDS, "servo_line", "baud", f"one of {VALID_BAUDS}", self.baud)
         _within(self, "cycle_s", 1e-4, 1.0)
         _within(self, "return_delay_s", 0.0, 0.01)
         _within(self, "timeout_margin_s", 1e-6, 1.0)
@@ -250,6 +250,6 @@ class _File:
     """The file's tables. ``joints`` is checked joint by joint, in ``JOINT_NAMES`` order."""
 
     head: _Head
-    bus: _Bus
+    servo_line: _Line
     joints: dict[str, Any]
     robot: dict[str, str] = field(default_factory=dict)   # descriptive: name, limits' source

@@ -1,14 +1,14 @@
-"""A pyserial port whose other end is our simulated servo bus, for real Protocol 2.0 clients.
+"""A pyserial port whose other end is our simulated servo line, for real Protocol 2.0 clients.
 
 ``SimSerial`` is a ``serial.SerialBase``: what a client writes goes to a
-``SimulatedBus`` (byte stream, any chunking), the servos' status packets come
+``SimulatedServoLine`` (byte stream, any chunking), the servos' status packets come
 back in the input buffer. Bus time is virtual: each write advances it by the
 transfer time of its bytes at the port's baud rate, and ``advance(seconds)`` lets
 the servos move. It never sleeps and never reads a clock.
 
 Ways in:
 
-- ``SimSerial.for_bus(bus)`` wraps a bus you built;
+- ``SimSerial.for_line(bus)`` wraps a bus you built;
 - the URL ``eicasim://robovie2?config=PATH&seed=N`` builds one from a config,
   through pyserial's URL handlers (``serial.serial_for_url``) once
   ``"actors.robovie"`` is in ``serial.protocol_handler_packages`` (see
@@ -25,48 +25,48 @@ from typing import Any
 import numpy as np
 from serial import SerialBase, SerialException
 
-from .bus import SimulatedBus
 from .faults import Dice
 from .model import DEFAULT_CONFIG, RobovieModel
 from .servo import ServoBank, servo_params
+from .servoline import SimulatedServoLine
 
 url_handler_package = "actors.robovie"  # append to serial.protocol_handler_packages
 
 
-def build_bus(model: RobovieModel, seed: int = 0) -> SimulatedBus:
-    """A fault-free simulated bus for ``model`` (the servos at joint zero)."""
-    bank = ServoBank([servo_params(j, 0.0, model.bus.return_delay_s) for j in model.joints],
-                     model.bus.cycle_s)
-    return SimulatedBus(bank, model.bus.cycle_s, dice=Dice(np.random.default_rng(seed)))
+def build_servo_line(model: RobovieModel, seed: int = 0) -> SimulatedServoLine:
+    """A fault-free simulated servo line for ``model`` (the servos at joint zero)."""
+    bank = ServoBank([servo_params(j, 0.0, model.servo_line.return_delay_s) for j in model.joints],
+                     model.servo_line.cycle_s)
+    return SimulatedServoLine(bank, model.servo_line.cycle_s, dice=Dice(np.random.default_rng(seed)))
 
 
 class SimSerial(SerialBase):  # type: ignore[misc]
-    """pyserial port onto a ``SimulatedBus``."""
+    """pyserial port onto a ``SimulatedServoLine``."""
 
     BAUDRATES = (9600, 57600, 115200, 1000000, 2000000, 3000000, 4000000, 4500000)
     is_open: bool
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.bus: SimulatedBus | None = None
+        self.line: SimulatedServoLine | None = None
         self.t = 0.0  # virtual bus time, seconds
         self._in = bytearray()
         super().__init__(*args, **kwargs)
 
     @classmethod
-    def for_bus(cls, bus: SimulatedBus, baudrate: int = 1000000) -> SimSerial:
+    def for_line(cls, bus: SimulatedServoLine, baudrate: int = 1000000) -> SimSerial:
         port = cls(None, baudrate=baudrate)
-        port.bus = bus
+        port.line = bus
         port.is_open = True
         return port
 
     def open(self) -> None:
         if self.is_open:
             raise SerialException("port already open")
-        if self.bus is None:
-            self.bus = self._bus_from_url(str(self.port))
+        if self.line is None:
+            self.line = self._line_from_url(str(self.port))
         self.is_open = True
 
-    def _bus_from_url(self, url: str) -> SimulatedBus:
+    def _line_from_url(self, url: str) -> SimulatedServoLine:
         parts = urllib.parse.urlsplit(url)
         if parts.scheme != "eicasim":
             raise SerialException(f"expected eicasim://..., got {url!r}")
@@ -79,7 +79,7 @@ class SimSerial(SerialBase):  # type: ignore[misc]
             seed = int(opts.get("seed", ["0"])[0])
         except ValueError as e:
             raise SerialException(f"seed must be an integer in {url!r}") from e
-        return build_bus(RobovieModel.load(config), seed)
+        return build_servo_line(RobovieModel.load(config), seed)
 
     def close(self) -> None:
         self.is_open = False
@@ -98,12 +98,12 @@ class SimSerial(SerialBase):  # type: ignore[misc]
         return out
 
     def write(self, data: bytes | bytearray | list[int]) -> int:
-        if self.bus is None or not self.is_open:
+        if self.line is None or not self.is_open:
             raise SerialException("port not open")
         payload = bytes(data)
         start = self.t
         self.t += len(payload) * 10.0 / self.baudrate
-        for reply in self.bus.receive(payload, self.t, start):
+        for reply in self.line.receive(payload, self.t, start):
             self.t = max(self.t, reply.start) + len(reply.data) * 10.0 / self.baudrate
             self._in += reply.data
         return len(payload)
@@ -119,10 +119,10 @@ class SimSerial(SerialBase):  # type: ignore[misc]
 
     def advance(self, seconds: float) -> None:
         """Let ``seconds`` of virtual time pass on the bus (the servos move)."""
-        if self.bus is None:
+        if self.line is None:
             raise SerialException("port not open")
         self.t += seconds
-        self.bus.advance_to(self.t)
+        self.line.advance_to(self.t)
 
 
 def sdk_port_handler(url: str) -> Any:

@@ -143,7 +143,7 @@ def _spec(p: ServoParams) -> tuple[int, int, float, int, int, int, int, int]:
 class ServoBank:
     """All simulated servos on one bus (the native ``ServoBus``), in joint order.
 
-    ``core`` is the native object; the bus (``bus.SimulatedBus``) feeds it packets, and
+    ``core`` is the native object; the bus (``bus.SimulatedServoLine``) feeds it packets, and
     these methods are the direct access tests and fault injection use."""
 
     def __init__(self, params: Sequence[ServoParams], cycle_s: float = 0.005) -> None:

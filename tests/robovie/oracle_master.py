@@ -2,7 +2,7 @@
 (native/src/dynamixel/master.rs, link.rs). It is the implementation the project had
 before the cycle moved into the native core, with its imports made absolute, the link's
 class renamed ``OracleLink`` and the master's ``OracleMaster``, and the record types
-(``BusEvent``, ``ServoHealth``, ``LinkStats``...) taken from the product; the per-servo
+(``LineEvent``, ``ServoHealth``, ``LinkStats``...) taken from the product; the per-servo
 parsing of a read window (``_native.sort_status_block``) it already shared with the
 native core.
 """
@@ -22,7 +22,7 @@ from eica_async import native as _native
 
 from actors.robovie import protocol as p
 from actors.robovie.link import LinkStats
-from actors.robovie.master import BusEvent, Detected, Link, ServoHealth
+from actors.robovie.master import LineEvent, Detected, Link, ServoHealth
 from actors.robovie.servo import Addr, HwError
 
 STATE_ADDR = int(Addr.GOAL_POSITION)
@@ -48,7 +48,7 @@ class CycleReport(NamedTuple):
     goal_raw: np.ndarray  # (n,) int32, last known
     present_raw: np.ndarray  # (n,) int32, last known
     velocity_raw: np.ndarray  # (n,) int32, last known (0.229 rpm units)
-    events: tuple[BusEvent, ...]  # detected since the previous report (incl. single transactions)
+    events: tuple[LineEvent, ...]  # detected since the previous report (incl. single transactions)
 
 
 class OracleMaster:
@@ -86,8 +86,8 @@ class OracleMaster:
         self._responding = np.zeros(n, dtype=bool)
         self._missed = np.zeros(n, dtype=np.int64)
         self._faults = {k: np.zeros(n, dtype=np.int64) for k in Detected}
-        self._last: list[BusEvent | None] = [None] * n
-        self._events: list[BusEvent] = []
+        self._last: list[LineEvent | None] = [None] * n
+        self._events: list[LineEvent] = []
         self._rec = np.zeros(n, dtype=[("id", "u1"), ("v", "<i4")])
         self._rec["id"] = self.ids
         self._ids_bytes = bytes(self.ids)
@@ -236,7 +236,7 @@ class OracleMaster:
         self._event(i, self.t, Detected.HARDWARE_ERROR, f"{names}, {self._temp[i]} °C")
 
     def _event(self, i: int, t: float, kind: Detected, detail: str = "") -> None:
-        ev = BusEvent(t, self.ids[i], kind, detail)
+        ev = LineEvent(t, self.ids[i], kind, detail)
         self._events.append(ev)
         self._faults[kind][i] += 1
         self._last[i] = ev
@@ -350,7 +350,7 @@ class OracleMaster:
 # -- the link ----------------------------------------------------------------------
 
 
-from actors.robovie.bus import Reply, SimulatedBus
+from actors.robovie.servoline import Reply, SimulatedServoLine
 from actors.robovie.faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind
 
 
@@ -363,13 +363,13 @@ class OracleLink:
 
     def __init__(
         self,
-        bus: SimulatedBus,
+        line: SimulatedServoLine,
         baud: int,
         faults: FaultConfig | None = None,
         dice: Dice | None = None,
         log: FaultLog | None = None,
     ) -> None:
-        self.bus = bus
+        self.line = line
         self.baud = baud
         self._faults = faults or FaultConfig()
         self._link_faults = self._faults.link_faults  # asked once per config, not per packet
@@ -409,7 +409,7 @@ class OracleLink:
         st.busy_s += end - start
         delivered = self._impair(data, end, "to_bus") if self._link_faults else data
         if delivered is not None:
-            replies = self.bus.receive(delivered, end, start)
+            replies = self.line.receive(delivered, end, start)
             if replies:
                 self._schedule(replies)
         return end

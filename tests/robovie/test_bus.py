@@ -7,24 +7,24 @@ import pytest
 
 from actors.robovie import (
     Addr,
-    BusMaster,
     HwError,
+    LineMaster,
     RobovieModel,
     SerialLink,
-    SimulatedBus,
     SimulatedServo,
+    SimulatedServoLine,
 )
 from actors.robovie import protocol as p
 from actors.robovie.protocol import StatusError
 from actors.robovie.servo import ServoBank, servo_params
 
 
-def make(model: RobovieModel, baud: int | None = None) -> tuple[ServoBank, SerialLink, BusMaster]:
+def make(model: RobovieModel, baud: int | None = None) -> tuple[ServoBank, SerialLink, LineMaster]:
     bank = ServoBank([servo_params(j) for j in model.joints])
-    bus = SimulatedBus(bank, model.bus.cycle_s)
-    link = SerialLink(bus, baud or model.bus.baud)
-    return bank, link, BusMaster(link, model.servo_ids, model.bus.cycle_s,
-                                 model.bus.timeout_margin_s)
+    bus = SimulatedServoLine(bank, model.servo_line.cycle_s)
+    link = SerialLink(bus, baud or model.servo_line.baud)
+    return bank, link, LineMaster(link, model.servo_ids, model.servo_line.cycle_s,
+                                 model.servo_line.timeout_margin_s)
 
 
 def test_control_table_identity(model: RobovieModel) -> None:
@@ -43,7 +43,7 @@ def test_servo_follows_with_rate_limit_and_lag(model: RobovieModel) -> None:
     goal = joint.to_raw(1.0)
     assert master.write(1, int(Addr.GOAL_POSITION), goal.to_bytes(4, "little"), master.t)
     servo = SimulatedServo(bank, 0)
-    dt = model.bus.cycle_s
+    dt = model.servo_line.cycle_s
     positions = []
     for k in range(1, 200):
         bank.step(dt)
@@ -101,10 +101,10 @@ def test_link_transfer_time_is_bytes_times_ten_over_baud(model: RobovieModel) ->
     _, link, _ = make(model)
     pkt = p.ping(1)
     end = link.send(pkt, 1.0)
-    assert end == pytest.approx(1.0 + len(pkt) * 10 / model.bus.baud)
+    assert end == pytest.approx(1.0 + len(pkt) * 10 / model.servo_line.baud)
     data, arrived = link.read_until(10.0)
     assert p.decode(data).params[:2] == (1020).to_bytes(2, "little")
-    assert arrived == pytest.approx(end + 14 * 10 / model.bus.baud)
+    assert arrived == pytest.approx(end + 14 * 10 / model.servo_line.baud)
 
 
 def test_a_full_cycle_fits_the_bus_cycle_and_is_bandwidth_bound(model: RobovieModel) -> None:
@@ -113,7 +113,7 @@ def test_a_full_cycle_fits_the_bus_cycle_and_is_bandwidth_bound(model: RobovieMo
     rep = master.cycle(0.0, goals)
     wire_bytes = (14 + 5 * 11) + (14 + 11) + 11 * 31  # sync write, sync read, 11 status
     assert link.stats.bytes_to_bus + link.stats.bytes_to_host == wire_bytes
-    assert rep.t_end - rep.t_start == pytest.approx(wire_bytes * 10 / model.bus.baud)
+    assert rep.t_end - rep.t_start == pytest.approx(wire_bytes * 10 / model.servo_line.baud)
     assert not rep.overrun and rep.fresh.all() and rep.events == ()
     # At 57600 baud the same traffic takes ~77 ms: far over a 5 ms cycle, and reported.
     slow = make(model, 57600)[2].cycle(0.0, goals)

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from actors.robovie import (
-    BusEvent,
     Detected,
     FaultConfig,
     InjectedFault,
     InjectedKind,
+    LineEvent,
     RobovieModel,
-    SimulatedBusBackend,
+    SimulatedServoBackend,
 )
 from actors.robovie import protocol as p
 
@@ -38,12 +38,12 @@ def concerned(fault: InjectedFault, written: tuple[int, ...]) -> tuple[int, ...]
 
 
 def run_cycles(model: RobovieModel, faults: FaultConfig, n: int, seed: int) -> list[
-        tuple[list[InjectedFault], list[BusEvent], tuple[int, ...]]]:
-    backend = SimulatedBusBackend(model, FaultConfig(), seed=seed)
+        tuple[list[InjectedFault], list[LineEvent], tuple[int, ...]]]:
+    backend = SimulatedServoBackend(model, FaultConfig(), seed=seed)
     backend.connect(0.0)
-    backend.link.faults = backend.bus.faults = faults  # inject only once connected
+    backend.link.faults = backend.line.faults = faults  # inject only once connected
     master, log = backend.master, backend.fault_log
-    dt = model.bus.cycle_s
+    dt = model.servo_line.cycle_s
     windows = []
     t_prev = master.t
     to_reboot: list[int] = []
@@ -112,10 +112,10 @@ def test_kinds_are_reported_as_what_they_are(model: RobovieModel) -> None:
 
 
 def test_health_record_and_no_writes_until_reboot(model: RobovieModel) -> None:
-    backend = SimulatedBusBackend(model, FaultConfig(), seed=1)
+    backend = SimulatedServoBackend(model, FaultConfig(), seed=1)
     backend.connect(0.0)
     master = backend.master
-    backend.bus.bank.raise_hw_error(4, __import__("actors.robovie").robovie.HwError.OVERLOAD)
+    backend.line.bank.raise_hw_error(4, __import__("actors.robovie").robovie.HwError.OVERLOAD)
     rep = master.cycle(0.005, goals(model, 1))
     (ev,) = rep.events
     assert ev.kind is Detected.HARDWARE_ERROR and ev.servo_id == 5 and "overload" in ev.detail
@@ -123,7 +123,7 @@ def test_health_record_and_no_writes_until_reboot(model: RobovieModel) -> None:
     assert h.writes_blocked and h.hardware_error == 0x20 and h.temperature_c == 35
     assert h.faults["hardware_error"] == 1 and h.last_event == ev
     # The goal register of the faulted servo no longer changes, the others do.
-    bank = backend.bus.bank
+    bank = backend.line.bank
     before = bank.register(116)
     master.cycle(0.010, goals(model, 2))
     after = bank.register(116)

@@ -9,7 +9,7 @@ from actors.robovie import (
     Mode,
     RobovieModel,
     SafetyGovernor,
-    SimulatedBusBackend,
+    SimulatedServoBackend,
     StopMode,
     head_pose,
 )
@@ -17,15 +17,15 @@ from actors.robovie import (
 DT = 0.005
 
 
-def setup(model: RobovieModel, mode: str = "hold") -> tuple[SimulatedBusBackend, SafetyGovernor]:
-    backend = SimulatedBusBackend(model, seed=0)
+def setup(model: RobovieModel, mode: str = "hold") -> tuple[SimulatedServoBackend, SafetyGovernor]:
+    backend = SimulatedServoBackend(model, seed=0)
     state = backend.connect(0.0)
     gov = SafetyGovernor(model, watchdog_s=0.2, estop_mode=mode)
     gov.reset(0.0, state.positions)
     return backend, gov
 
 
-def cycles(backend: SimulatedBusBackend, gov: SafetyGovernor, t0: float, n: int,
+def cycles(backend: SimulatedServoBackend, gov: SafetyGovernor, t0: float, n: int,
            cmd: dict[str, float] | None = None) -> float:
     state = backend.read_state(t0)
     for k in range(1, n + 1):
@@ -35,20 +35,20 @@ def cycles(backend: SimulatedBusBackend, gov: SafetyGovernor, t0: float, n: int,
     return t0 + n * DT
 
 
-def torque(backend: SimulatedBusBackend) -> np.ndarray:
-    return backend.bus.bank.register(Addr.TORQUE_ENABLE, 1)
+def torque(backend: SimulatedServoBackend) -> np.ndarray:
+    return backend.line.bank.register(Addr.TORQUE_ENABLE, 1)
 
 
 def test_connect_holds_where_the_robot_is_and_powers_up(model: RobovieModel) -> None:
     start = np.zeros(11)
     start[0] = 0.3
-    backend = SimulatedBusBackend(model, seed=0, initial=start)
+    backend = SimulatedServoBackend(model, seed=0, initial=start)
     state = backend.connect(0.0)
     assert state.positions[0] == pytest.approx(0.3, abs=2e-3)
     assert np.all(torque(backend) == 1) and state.fresh.all()
-    before = backend.bus.bank.register(Addr.PRESENT_POSITION)
+    before = backend.line.bank.register(Addr.PRESENT_POSITION)
     backend.read_state(1.0)
-    after = backend.bus.bank.register(Addr.PRESENT_POSITION)
+    after = backend.line.bank.register(Addr.PRESENT_POSITION)
     assert np.array_equal(before, after)  # torque on caused no motion
 
 
@@ -78,9 +78,9 @@ def test_estop_torque_off_within_one_cycle_and_reset_causes_no_motion(
     gov.reset(t, state.positions)
     backend.apply(gov.step(t + DT, measured=state), t + DT)
     assert np.all(torque(backend) == 1)
-    present = backend.bus.bank.register(Addr.PRESENT_POSITION)
+    present = backend.line.bank.register(Addr.PRESENT_POSITION)
     cycles(backend, gov, t + DT, 40)
-    after = backend.bus.bank.register(Addr.PRESENT_POSITION)
+    after = backend.line.bank.register(Addr.PRESENT_POSITION)
     assert np.abs(after - present).max() <= 1  # no motion (a count of rounding at most)
 
 
@@ -102,15 +102,15 @@ def test_estop_hold_brakes_from_the_next_cycle(model: RobovieModel) -> None:
 def test_hardware_error_masks_the_joint_until_reboot(model: RobovieModel) -> None:
     backend, gov = setup(model)
     t = cycles(backend, gov, 0.0, 10, {"neck_yaw": 0.5})
-    backend.bus.bank.raise_hw_error(0, HwError.OVERHEATING)
+    backend.line.bank.raise_hw_error(0, HwError.OVERHEATING)
     state = backend.read_state(t)
     assert state.hardware_error[0] == HwError.OVERHEATING
     assert [e.kind.value for e in state.events] == ["hardware_error"]
-    goal_before = backend.bus.bank.register(Addr.GOAL_POSITION)[0]
+    goal_before = backend.line.bank.register(Addr.GOAL_POSITION)[0]
     targets = gov.step(t + DT, integrated={"neck_yaw": 0.9}, measured=state)
     assert not targets.write_mask[0]
     backend.apply(targets, t + DT)
-    assert backend.bus.bank.register(Addr.GOAL_POSITION)[0] == goal_before
+    assert backend.line.bank.register(Addr.GOAL_POSITION)[0] == goal_before
     health = backend.health().servos[0]
     assert health.writes_blocked and health.temperature_c == 85
     assert backend.reboot("neck_yaw", t + 2 * DT)
@@ -127,7 +127,7 @@ def test_servo_level_safe_stop(model: RobovieModel) -> None:
     state = backend.read_state(t)
     assert state.velocities[0] > 0.5  # moving
     backend.safe_stop(t, StopMode.HOLD)
-    assert np.array_equal(backend.bus.bank.register(Addr.GOAL_POSITION),
+    assert np.array_equal(backend.line.bank.register(Addr.GOAL_POSITION),
                           backend.to_raw(state.positions))
     backend.safe_stop(t, StopMode.TORQUE_OFF)
     assert np.all(torque(backend) == 0)

@@ -17,13 +17,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from actors.robovie import (
-    BusMaster,
     FaultConfig,
     FaultLog,
+    LineMaster,
     RobovieModel,
     SerialLink,
     ServoBank,
-    SimulatedBus,
+    SimulatedServoLine,
 )
 from actors.robovie.faults import Dice
 from actors.robovie.servo import Addr, servo_params
@@ -37,15 +37,15 @@ MODEL = RobovieModel.load()
 def _pair(faults: FaultConfig, seed: int) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
     """(native master, link, log), (oracle master, link, log) on two identical buses."""
     out = []
-    for link_type, master_type in ((SerialLink, BusMaster), (ref.OracleLink, ref.OracleMaster)):
+    for link_type, master_type in ((SerialLink, LineMaster), (ref.OracleLink, ref.OracleMaster)):
         dice = Dice(np.random.default_rng(seed))
         log = FaultLog()
-        bank = ServoBank([servo_params(j, 0.0, MODEL.bus.return_delay_s) for j in MODEL.joints],
-                         MODEL.bus.cycle_s)
-        bus = SimulatedBus(bank, MODEL.bus.cycle_s, faults, dice, log)
-        link = link_type(bus, MODEL.bus.baud, faults, dice, log)
-        master = master_type(link, MODEL.servo_ids, MODEL.bus.cycle_s,
-                             MODEL.bus.timeout_margin_s, MODEL.bus.return_delay_s)
+        bank = ServoBank([servo_params(j, 0.0, MODEL.servo_line.return_delay_s) for j in MODEL.joints],
+                         MODEL.servo_line.cycle_s)
+        bus = SimulatedServoLine(bank, MODEL.servo_line.cycle_s, faults, dice, log)
+        link = link_type(bus, MODEL.servo_line.baud, faults, dice, log)
+        master = master_type(link, MODEL.servo_ids, MODEL.servo_line.cycle_s,
+                             MODEL.servo_line.timeout_margin_s, MODEL.servo_line.return_delay_s)
         out.append((master, link, log))
     return out[0], out[1]
 
@@ -91,7 +91,7 @@ def _goals(k: int) -> np.ndarray:
 def test_cycles_match_the_oracle(faults: FaultConfig) -> None:
     native, oracle = _pair(faults, seed=5)
     assert native[0].ping(1, 0.0) == oracle[0].ping(1, 0.0) == MODEL.joints[0].model_number
-    dt = MODEL.bus.cycle_s
+    dt = MODEL.servo_line.cycle_s
     for k in range(1, 400):
         mask = None if k % 7 else np.arange(11) % 2 == 0
         reports = []
@@ -121,7 +121,7 @@ def test_any_goals_match_the_oracle(rows: list[list[float]], mask: list[bool]) -
         for m, _, _ in (native, oracle):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # NaN → int32, as numpy casts
-                got.append(_report(m.cycle((k + 1) * MODEL.bus.cycle_s, goals,
+                got.append(_report(m.cycle((k + 1) * MODEL.servo_line.cycle_s, goals,
                                            np.array(mask) if k % 2 else None)))
         assert got[0] == got[1]
     _same_state(native, oracle)
@@ -167,7 +167,7 @@ _WINDOW = st.one_of(
 @given(st.lists(_WINDOW, min_size=1, max_size=8), st.integers(0, 3))
 def test_any_read_window_matches_the_oracle(windows: list[bytes], cut: int) -> None:
     ids = list(range(1, 12))
-    masters = [BusMaster(_Wire(windows), ids, 0.005), ref.OracleMaster(_Wire(windows), ids, 0.005)]
+    masters = [LineMaster(_Wire(windows), ids, 0.005), ref.OracleMaster(_Wire(windows), ids, 0.005)]
     for k in range(len(windows)):
         now = k * 0.005
         got = [_report(m.read_state(now)) for m in masters]
@@ -178,7 +178,7 @@ def test_any_read_window_matches_the_oracle(windows: list[bytes], cut: int) -> N
 
 
 def test_an_empty_bus_matches_the_oracle() -> None:
-    masters = [BusMaster(_Wire([]), [], 0.005), ref.OracleMaster(_Wire([]), [], 0.005)]
+    masters = [LineMaster(_Wire([]), [], 0.005), ref.OracleMaster(_Wire([]), [], 0.005)]
     got = [_report(m.cycle(0.0, np.zeros(0, dtype=np.int32))) for m in masters]
     assert got[0] == got[1]
 

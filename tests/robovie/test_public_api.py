@@ -25,4 +25,4 @@ def test_bench_returns_the_documented_keys_and_positive_figures() -> None:
     model = RobovieModel.load()
     assert bench.virtual_cycles_per_s(model, cycles=50, repeats=2) > 0
     p99, transfer = bench.command_to_servo_us(model, cycles=20)
-    assert p99 > 0 and transfer == pytest.approx(69 * 10 / model.bus.baud * 1e6)
+    assert p99 > 0 and transfer == pytest.approx(69 * 10 / model.servo_line.baud * 1e6)

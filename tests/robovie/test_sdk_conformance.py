@@ -10,7 +10,12 @@ import serial
 
 from actors.robovie import Addr, HwError, RobovieModel
 from actors.robovie import protocol as p
-from actors.robovie.serial_sim import SimSerial, build_bus, sdk_port_handler, url_handler_package
+from actors.robovie.serial_sim import (
+    SimSerial,
+    build_servo_line,
+    sdk_port_handler,
+    url_handler_package,
+)
 
 sdk = pytest.importorskip("dynamixel_sdk")
 
@@ -73,7 +78,7 @@ def test_sdk_broadcast_ping_finds_all_eleven(port: Any, model: RobovieModel) -> 
 
 
 def test_sim_serial_takes_bytes_in_any_chunks(model: RobovieModel) -> None:
-    ser = SimSerial.for_bus(build_bus(model))
+    ser = SimSerial.for_line(build_servo_line(model))
     pkt = bytes.fromhex("FF FF FD 00 01 03 00 01 19 4E")
     for b in pkt:
         ser.write(bytes((b,)))
@@ -246,7 +251,7 @@ def test_unknown_instruction_and_crc_error(port: Any) -> None:
 
 def test_result_fail_torque_on_while_shut_down(port: Any) -> None:
     pk = sdk.PacketHandler(2.0)
-    port.ser.bus.bank.raise_hw_error(0, HwError.OVERLOAD)
+    port.ser.line.bank.raise_hw_error(0, HwError.OVERLOAD)
     value, result, error = pk.read1ByteTxRx(port, NECK_YAW, Addr.HARDWARE_ERROR_STATUS)
     assert (value, result) == (HwError.OVERLOAD, sdk.COMM_SUCCESS) and error & 0x80  # alert
     assert pk.write1ByteTxRx(port, NECK_YAW, Addr.TORQUE_ENABLE, 1)[1] == \

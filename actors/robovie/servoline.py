@@ -1,6 +1,6 @@
-"""The simulated servo bus: servos that answer Protocol 2.0 packets and step at a fixed cycle.
+"""The simulated servo line: servos that answer Protocol 2.0 packets and step at a fixed cycle.
 
-``SimulatedBus.receive(data, t)`` is what the servos do with bytes that reach them at
+``SimulatedServoLine.receive(data, t)`` is what the servos do with bytes that reach them at
 time ``t`` (the native core, ``native/src/dynamixel/bus.rs``): first the servos are
 stepped, in whole cycles of ``cycle_s``, up to ``t`` (so every packet sees the state of
 the last bus step), then each complete packet is executed and the status packets to send
@@ -36,7 +36,7 @@ class Reply(NamedTuple):
     packets: int = 1  # > 1: ``packets`` equal-sized packets from consecutive servos, back to back
 
 
-class SimulatedBus:
+class SimulatedServoLine:
     """Servos on one half-duplex bus, stepped every ``cycle_s`` seconds of bus time."""
 
     def __init__(
