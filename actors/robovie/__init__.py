@@ -8,7 +8,7 @@ Wiring for the executer actor::
     state = backend.connect(now)
     governor = SafetyGovernor(model, watchdog_s=0.2, estop_mode="hold")
     governor.reset(now, state.positions)
-    # every bus cycle:
+    # every line cycle:
     targets = governor.step(now, integrated=cmd_or_None, reflex=reflex_or_None, measured=state)
     backend.apply(targets, now)
     state = backend.read_state(now)

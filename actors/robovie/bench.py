@@ -99,24 +99,24 @@ def realtime_cpu_percent(model: RobovieModel, hz: float = 200.0, seconds: float 
 
 
 def command_to_servo_us(model: RobovieModel, cycles: int = 2000) -> tuple[float, float]:
-    """(p99 µs from governor input to the goal packet on the bus, link transfer µs)."""
+    """(p99 µs from governor input to the goal packet on the servo line, link transfer µs)."""
     backend = SimulatedServoBackend(model, seed=0)
     state = backend.connect(0.0)
     gov = SafetyGovernor(model, watchdog_s=0.2)
     gov.reset(0.0, state.positions)
     dt = model.servo_line.cycle_s
     samples = np.empty(cycles)
-    bus = backend.line
+    line = backend.line
     for k in range(cycles):
         now = (k + 1) * dt
         cmd = {"neck_yaw": 0.5 * np.sin(k * 0.01), "neck_pitch": -0.1}
-        before = bus.packets_in
+        before = line.packets_in
         t0 = time.perf_counter()
         targets = gov.step(now, integrated=cmd, measured=state)
         backend.apply(targets, now)
         samples[k] = time.perf_counter() - t0
-        if bus.packets_in == before:
-            raise RuntimeError("no goal packet reached the bus")
+        if line.packets_in == before:
+            raise RuntimeError("no goal packet reached the servo line")
         state = backend.read_state(now)
     sync_write_bytes = 14 + 5 * len(model.joints)
     transfer = backend.link.transfer_time(sync_write_bytes)
@@ -159,7 +159,7 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
             arrived.append(time.perf_counter())
         return receive(data, t, t_first)
 
-    sim.receive = timed_receive  # this bench's own bus instance
+    sim.receive = timed_receive  # this bench's own servo line instance
     sim.hooked = True  # the native link calls ``receive`` above (it adds ~1 µs per packet)
     key = bus.key(Category.COMMAND, "head")
     period = 1.0 / 50.0
@@ -173,7 +173,7 @@ def command_to_servo_executer_us(config: str | None = None, cycles: int = 2000) 
         t0 = time.perf_counter()
         _run_sync(ex.step())
         if not arrived:
-            raise RuntimeError("no goal packet reached the bus")
+            raise RuntimeError("no goal packet reached the servo line")
         samples[k] = arrived[0] - t0
     return float(np.percentile(samples, 99) * 1e6)
 

@@ -1,9 +1,10 @@
-"""Fault injection for the simulated servo line: what to inject (config), the seeded dice, the truth log.
+"""Fault injection for the simulated servo line: what to inject (config), the seeded dice,
+the truth log.
 
-The link injects drops and corruptions, the bus injects late answers (time-outs)
+The link injects drops and corruptions, the servo line injects late answers (time-outs)
 and hardware errors (overload, overheating). Every injected fault is written to a
 ``FaultLog`` as ground truth, so tests can check that the ``LineMaster`` detected
-each one within the bus cycle it happened in.
+each one within the line cycle it happened in.
 """
 
 from __future__ import annotations

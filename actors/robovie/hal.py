@@ -70,7 +70,7 @@ class ServoState(NamedTuple):
 class BackendHealth:
     servos: tuple[ServoHealth, ...]
     cycles: int
-    overruns: int  # cycles whose bus traffic took longer than the bus cycle
+    overruns: int  # cycles whose line traffic took longer than the line cycle
     link: LinkStats
 
 
@@ -102,7 +102,7 @@ class ExecuterBackend(ABC):
 
 
 class SimulatedServoBackend(ExecuterBackend):
-    """The executer backend over the simulated Protocol 2.0 bus."""
+    """The executer backend over the simulated Protocol 2.0 servo line."""
 
     def __init__(
         self,

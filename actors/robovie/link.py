@@ -1,4 +1,4 @@
-"""A simulated half-duplex serial link between the bus master and the servos, in virtual time.
+"""A simulated half-duplex serial link between the line master and the servos, in virtual time.
 
 The baud rate sets each packet's transfer time, ``bytes × 10 / baud`` (8N1: a
 start bit, 8 data bits, a stop bit), and the bandwidth: one packet on the wire at
@@ -69,7 +69,7 @@ class _Impair:
 
 
 class SerialLink(_native.SimLink):
-    """Master ⇄ bus link. ``send`` puts a packet on the wire; ``read_until`` collects answers
+    """Master ⇄ servo line link. ``send`` puts a packet on the wire; ``read_until`` collects answers
     (both native; see ``_native.SimLink``)."""
 
     def __init__(

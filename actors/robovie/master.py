@@ -1,6 +1,6 @@
-"""The bus master: Protocol 2.0 transactions over a link, and fault detection every cycle.
+"""The line master: Protocol 2.0 transactions over a link, and fault detection every cycle.
 
-One ``cycle`` is what the executer does each bus cycle: a sync write of the goal
+One ``cycle`` is what the executer does each line cycle: a sync write of the goal
 positions, then a sync read of 20 bytes from address 116 (goal position, tick, moving,
 moving status, PWM, current, present velocity, present position) from every servo. Faults
 are detected inside that cycle and reported as ``LineEvent``s and in the per-servo

@@ -1,4 +1,4 @@
-"""The Robovie II model: 11 joints, their limits and servos, the head geometry and the bus.
+"""The Robovie II model: 11 joints, their limits and servos, the head geometry and the servo line.
 
 Loaded from ``configs/robovie2.toml`` (angles in degrees there, radians here).
 The joint order is fixed (``JOINT_NAMES``); every array in this package that is

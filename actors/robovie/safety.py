@@ -1,7 +1,7 @@
 """The safety governor: whatever comes in, what goes out is within every joint's limits.
 
 ``SafetyGovernor.step(now, integrated=..., reflex=..., measured=...)`` is called
-once per bus cycle by the executer with explicit time and returns ``Targets``.
+once per line cycle by the executer with explicit time and returns ``Targets``.
 
 Inputs. Two paths: integrated actions and reflex actions (the priority path). A
 command is a mapping joint name → position (rad). A command with any unknown
@@ -26,7 +26,7 @@ Safety states:
 - watchdog: no fresh accepted command for ``watchdog_s`` → hold (targets dropped,
   the joints brake to a stop within their acceleration limits); a fresh command
   resumes.
-- e-stop (latched): hold (braking as above; "within one bus cycle" means braking
+- e-stop (latched): hold (braking as above; "within one line cycle" means braking
   starts in the cycle the e-stop arrives) or torque off (``torque_on`` False in the
   very next output; the commanded trajectory brakes virtually). Commands are
   refused until ``reset(now, current)``, which restarts every joint at the given
@@ -89,7 +89,7 @@ class MeasuredState(Protocol):
 
 
 class Targets(NamedTuple):
-    """One step's output. An immutable record built every bus cycle: a NamedTuple of plain
+    """One step's output. An immutable record built every line cycle: a NamedTuple of plain
     tuples is several times cheaper to build than a frozen dataclass of two new arrays, and
     the backend converts the plain floats itself; ``positions`` and ``velocities`` give
     them as arrays."""

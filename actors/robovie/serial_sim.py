@@ -2,13 +2,13 @@
 
 ``SimSerial`` is a ``serial.SerialBase``: what a client writes goes to a
 ``SimulatedServoLine`` (byte stream, any chunking), the servos' status packets come
-back in the input buffer. Bus time is virtual: each write advances it by the
+back in the input buffer. Line time is virtual: each write advances it by the
 transfer time of its bytes at the port's baud rate, and ``advance(seconds)`` lets
 the servos move. It never sleeps and never reads a clock.
 
 Ways in:
 
-- ``SimSerial.for_line(bus)`` wraps a bus you built;
+- ``SimSerial.for_line(line)`` wraps a servo line you built;
 - the URL ``eicasim://robovie2?config=PATH&seed=N`` builds one from a config,
   through pyserial's URL handlers (``serial.serial_for_url``) once
   ``"actors.robovie"`` is in ``serial.protocol_handler_packages`` (see
@@ -37,7 +37,8 @@ def build_servo_line(model: RobovieModel, seed: int = 0) -> SimulatedServoLine:
     """A fault-free simulated servo line for ``model`` (the servos at joint zero)."""
     bank = ServoBank([servo_params(j, 0.0, model.servo_line.return_delay_s) for j in model.joints],
                      model.servo_line.cycle_s)
-    return SimulatedServoLine(bank, model.servo_line.cycle_s, dice=Dice(np.random.default_rng(seed)))
+    return SimulatedServoLine(bank, model.servo_line.cycle_s,
+                              dice=Dice(np.random.default_rng(seed)))
 
 
 class SimSerial(SerialBase):  # type: ignore[misc]
@@ -48,14 +49,14 @@ class SimSerial(SerialBase):  # type: ignore[misc]
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         self.line: SimulatedServoLine | None = None
-        self.t = 0.0  # virtual bus time, seconds
+        self.t = 0.0  # virtual line time, seconds
         self._in = bytearray()
         super().__init__(*args, **kwargs)
 
     @classmethod
-    def for_line(cls, bus: SimulatedServoLine, baudrate: int = 1000000) -> SimSerial:
+    def for_line(cls, line: SimulatedServoLine, baudrate: int = 1000000) -> SimSerial:
         port = cls(None, baudrate=baudrate)
-        port.line = bus
+        port.line = line
         port.is_open = True
         return port
 
@@ -118,7 +119,7 @@ class SimSerial(SerialBase):  # type: ignore[misc]
         pass
 
     def advance(self, seconds: float) -> None:
-        """Let ``seconds`` of virtual time pass on the bus (the servos move)."""
+        """Let ``seconds`` of virtual time pass on the servo line (the servos move)."""
         if self.line is None:
             raise SerialException("port not open")
         self.t += seconds

@@ -1,6 +1,6 @@
 """Simulated Dynamixel X-series servos (XM430-W350, XM540-W270; Protocol 2.0).
 
-The servos of one bus live in the native core (``native/src/dynamixel``): each has the
+The servos of one servo line live in the native core (``native/src/dynamixel``): each has the
 whole control table of its model as the ROBOTIS e-Manual lists it (every register with its
 initial value, access and range; EEPROM below address 64, writable only with torque off),
 the checks the firmware makes on every access (Access, Data Length, Data Range, Data
@@ -8,7 +8,7 @@ Limit, Result Fail) and a motor. ``ServoBank`` is the Python handle on them;
 ``SimulatedServo`` a per-servo view. What the simulation leaves out is listed in
 docs/decisions/0200-simulated-x-series-servos.md.
 
-Motion per bus step: the velocity-based profile (Profile Velocity / Profile Acceleration,
+Motion per line step: the velocity-based profile (Profile Velocity / Profile Acceleration,
 0 = unbounded) moves the Position Trajectory toward the goal, clamped to the position
 limits; a first-order lag (time constant ``lag_tau_s``, discretised exactly) drives the
 motor toward it, its speed clamped to the Velocity Limit register. With torque off the
@@ -141,9 +141,9 @@ def _spec(p: ServoParams) -> tuple[int, int, float, int, int, int, int, int]:
 
 
 class ServoBank:
-    """All simulated servos on one bus (the native ``ServoBus``), in joint order.
+    """All simulated servos on one servo line (the native ``ServoBus``), in joint order.
 
-    ``core`` is the native object; the bus (``bus.SimulatedServoLine``) feeds it packets, and
+    ``core`` is the native object; the bus (``servoline.SimulatedServoLine``) feeds it packets, and
     these methods are the direct access tests and fault injection use."""
 
     def __init__(self, params: Sequence[ServoParams], cycle_s: float = 0.005) -> None:

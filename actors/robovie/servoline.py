@@ -3,13 +3,13 @@
 ``SimulatedServoLine.receive(data, t)`` is what the servos do with bytes that reach them at
 time ``t`` (the native core, ``native/src/dynamixel/bus.rs``): first the servos are
 stepped, in whole cycles of ``cycle_s``, up to ``t`` (so every packet sees the state of
-the last bus step), then each complete packet is executed and the status packets to send
+the last line step), then each complete packet is executed and the status packets to send
 back are returned with the time each servo starts sending (after its Return Delay Time).
 A packet that fails its CRC is dropped, except that a unicast one gets a CRC-error status.
 
 Fault injection here: a status packet can be late (``timeout_p``: the servo answers after
 any master's time-out) and a servo can raise an overload or overheating hardware error at
-a bus step (``overload_p``, ``overheat_p``). While any of these is configured the native
+a line step (``overload_p``, ``overheat_p``). While any of these is configured the native
 link (``link.SerialLink``) hands packets to ``receive`` here; otherwise it gives them to
 the native servos itself and no Python runs per packet.
 """
@@ -37,7 +37,7 @@ class Reply(NamedTuple):
 
 
 class SimulatedServoLine:
-    """Servos on one half-duplex bus, stepped every ``cycle_s`` seconds of bus time."""
+    """Servos on one half-duplex line, stepped every ``cycle_s`` seconds of line time."""
 
     def __init__(
         self,
@@ -66,7 +66,7 @@ class SimulatedServoLine:
 
     @property
     def hooked(self) -> bool:
-        """True: a ``SerialLink`` hands every packet to ``receive`` here (set while bus faults
+        """True: a ``SerialLink`` hands every packet to ``receive`` here (set while line faults
         are configured; a bench sets it to time packets). False: the native link gives
         them to the native servos directly."""
         return self._core.hooked
@@ -97,7 +97,7 @@ class SimulatedServoLine:
         return self._faults.overload_p > 0.0 or self._faults.overheat_p > 0.0
 
     def advance_to(self, t: float) -> None:
-        """Run every bus step due at or before ``t``."""
+        """Run every line step due at or before ``t``."""
         core = self._core
         if not self._hw_faults():
             core.advance_to(t)

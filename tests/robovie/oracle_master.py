@@ -1,4 +1,4 @@
-"""The bus master and the simulated link as plain Python: the test oracle of the native ones
+"""The line master and the simulated link as plain Python: the test oracle of the native ones
 (native/src/dynamixel/master.rs, link.rs). It is the implementation the project had
 before the cycle moved into the native core, with its imports made absolute, the link's
 class renamed ``OracleLink`` and the master's ``OracleMaster``, and the record types
@@ -38,12 +38,12 @@ _OK, _NO_RESPONSE, _CRC, _FRAMING, _STATUS_ERROR, _WRONG_LENGTH = range(6)
 
 
 class CycleReport(NamedTuple):
-    """One cycle's outcome (an immutable record, built every bus cycle: a NamedTuple is
+    """One cycle's outcome (an immutable record, built every line cycle: a NamedTuple is
     cheaper to construct than a frozen dataclass). The arrays are read-only."""
 
     t_start: float
     t_end: float
-    overrun: bool  # the cycle's traffic took longer than one bus cycle
+    overrun: bool  # the cycle's traffic took longer than one line cycle
     fresh: np.ndarray  # (n,) bool: read this cycle
     goal_raw: np.ndarray  # (n,) int32, last known
     present_raw: np.ndarray  # (n,) int32, last known
@@ -359,7 +359,7 @@ def _arrival(chunk: tuple[float, float, bytes]) -> float:
 
 
 class OracleLink:
-    """Master ⇄ bus link. ``send`` puts a packet on the wire; ``read_until`` collects answers."""
+    """Master ⇄ servo line link. ``send`` puts a packet on the wire; ``read_until`` collects answers."""
 
     def __init__(
         self,

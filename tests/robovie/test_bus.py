@@ -122,7 +122,7 @@ def test_a_full_cycle_fits_the_bus_cycle_and_is_bandwidth_bound(model: RobovieMo
 
 def test_stuffed_status_packets_take_the_careful_path(model: RobovieModel) -> None:
     bank, link, master = make(model)
-    master.read_state(0.0)  # runs the bus step due at t=0; the next is at 5 ms
+    master.read_state(0.0)  # runs the line step due at t=0; the next is at 5 ms
     # Velocity -3 (FD FF FF FF) then a position whose low byte is FD: FF FF FD in the data.
     bank.core.poke(0, Addr.PRESENT_VELOCITY, (-3).to_bytes(4, "little", signed=True))
     bank.core.poke(0, Addr.PRESENT_POSITION, (0x0FFD).to_bytes(4, "little"))

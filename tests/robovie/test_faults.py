@@ -1,4 +1,4 @@
-"""Every injected fault is detected, within the bus cycle it happened in, and reported."""
+"""Every injected fault is detected, within the line cycle it happened in, and reported."""
 
 from __future__ import annotations
 

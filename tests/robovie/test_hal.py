@@ -69,7 +69,7 @@ def test_estop_torque_off_within_one_cycle_and_reset_causes_no_motion(
     t = cycles(backend, gov, 0.0, 20, {"neck_yaw": 1.0})
     gov.estop(t)
     targets = gov.step(t + DT)
-    backend.apply(targets, t + DT)  # the very next bus cycle
+    backend.apply(targets, t + DT)  # the very next line cycle
     assert targets.mode is Mode.ESTOP_TORQUE_OFF and np.all(torque(backend) == 0)
     state = backend.read_state(t + DT)
     t = cycles(backend, gov, t + DT, 40, {"neck_yaw": -1.0})  # refused: latched

@@ -1,4 +1,4 @@
-"""The native bus master and link against the plain-Python oracle (``oracle_master``): the
+"""The native line master and link against the plain-Python oracle (``oracle_master``): the
 same reports, events, health and link counters, cycle by cycle, with and without injected
 faults (the shared dice must be drawn in the same order), for goals that are NaN, inf,
 huge or out of range, masks, and read windows of garbage bytes."""
@@ -40,8 +40,9 @@ def _pair(faults: FaultConfig, seed: int) -> tuple[tuple[Any, ...], tuple[Any, .
     for link_type, master_type in ((SerialLink, LineMaster), (ref.OracleLink, ref.OracleMaster)):
         dice = Dice(np.random.default_rng(seed))
         log = FaultLog()
-        bank = ServoBank([servo_params(j, 0.0, MODEL.servo_line.return_delay_s) for j in MODEL.joints],
-                         MODEL.servo_line.cycle_s)
+        line = MODEL.servo_line
+        bank = ServoBank([servo_params(j, 0.0, line.return_delay_s) for j in MODEL.joints],
+                         line.cycle_s)
         bus = SimulatedServoLine(bank, MODEL.servo_line.cycle_s, faults, dice, log)
         link = link_type(bus, MODEL.servo_line.baud, faults, dice, log)
         master = master_type(link, MODEL.servo_ids, MODEL.servo_line.cycle_s,
@@ -191,7 +192,7 @@ def test_sync_read_write_and_single_transactions_match_the_oracle() -> None:
         got = m.sync_read(int(Addr.LED), 1, [1, 2, 3, 40], m.t)
         wrote = m.write(1, int(Addr.MAX_POSITION_LIMIT), b"\x00\x10\x00\x00", m.t)
         read = m.read(40, int(Addr.ID), 1, m.t)
-        rebooted = m.reboot(40, m.t)  # not on the bus: no answer, False (no KeyError)
+        rebooted = m.reboot(40, m.t)  # not on the servo line: no answer, False (no KeyError)
         outs.append((got, wrote, read, rebooted, m.t, _events(m.read_state(m.t).events)))
     assert outs[0] == outs[1]
     assert outs[0][3] is False and not math.isnan(outs[0][4])

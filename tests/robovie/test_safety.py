@@ -78,7 +78,7 @@ def test_estop_is_latched_and_reset_causes_no_motion(model: RobovieModel, mode: 
     gov = SafetyGovernor(model, estop_mode=mode)
     run(gov, 0.0, 0.1, integrated={"neck_yaw": 1.5, "l_elbow_bend": -1.0})
     gov.estop(0.1)
-    first = gov.step(0.1 + DT)  # the next bus cycle
+    first = gov.step(0.1 + DT)  # the next line cycle
     assert first.mode is (Mode.ESTOP_HOLD if mode == "hold" else Mode.ESTOP_TORQUE_OFF)
     assert first.torque_on is (mode == "hold")
     # Commands on both paths are refused while latched; time does not release it.
