@@ -19,8 +19,7 @@ from typing import Any
 import numpy as np
 
 from actors.gaze.messages import MarkerFrame
-from eica_async.codec import Codec
-from eica_async.messages import Action, Message, MessageRegistry
+from eica_async import Action, Codec, Message, MessageRegistry
 from transports.zenoh.peer import PeerPing
 
 POSITIONS = np.zeros((28, 3), np.float32)

@@ -24,13 +24,9 @@ from actors.gaze.motorplans import FollowGaze, PlanInputs
 from actors.gaze.session import DEFAULT_CONFIG, with_scenario
 from actors.gaze.speaking import SpectralSpeechDetector
 from actors.scenario import Scenario, builtin_scenario
-from eica_async import ComponentRegistry
-from eica_async.config import load_config
-from eica_async.node import Node
-from eica_async.runner import run as run_node
-from eica_async.scheduler import StepFn
-from eica_async.supervision import Handle
-from eica_async.swarm import make_node
+from eica_async import ComponentRegistry, Node, load_config, make_node
+from eica_async import run as run_node
+from eica_async.lowlevel import Handle, StepFn
 
 _ANGLES = np.radians(np.arange(6) * 60.0)
 LAYOUT: FloatArray = np.vstack(
@@ -223,7 +219,7 @@ def _best_virtual_s(scene: Scenario, duration_s: float, repeats: int,
 
 def bench_gaze(duration_s: float = 60.0, realtime_s: float = 10.0, scenario: int = 1,
                repeats: int = 3) -> dict[str, Any]:
-    """The whole gaze swarm (every actor, the integrator, the executer and its servo bus)
+    """The whole gaze swarm (every actor, the integrator, the executer and its servo line)
     driven by the 460 Hz marker stream of builtin scenario ``scenario``, in one process.
 
     - ``robot_s_per_wall_s``: virtual seconds per wall second of a ``duration_s`` run, best

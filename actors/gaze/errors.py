@@ -8,7 +8,7 @@ EicaError
 
 from __future__ import annotations
 
-from eica_async.errors import EicaError, InvalidParameter, require
+from eica_async import EicaError, InvalidParameter, require
 
 __all__ = ["GazeInputError", "InvalidParameter", "require"]
 

@@ -1,7 +1,7 @@
 """One run of the full gaze swarm on a scenario, in virtual time, and what it did.
 
 The swarm is exactly the one ``configs/gaze.toml`` describes (the same actors,
-integrator, executer and servo bus as a live run); only the scenario player's
+integrator, executer and servo line as a live run); only the scenario player's
 input is swapped for the scenario given, and the run's outputs are taken from
 the bus: the robot's head pose from the joint states the executer published
 (the robot's kinematics, at the executer's stamps), and the motor plans'
@@ -25,17 +25,17 @@ from actors.robovie.topics import JOINTS
 from actors.scenario import Scenario
 from eica_async import (
     ActorSpec,
+    Category,
     ComponentRegistry,
     ConfigError,
     IntegratorTrace,
     Message,
     SwarmConfig,
+    load_config,
+    make_node,
+    run,
 )
-from eica_async.config import load_config
-from eica_async.node import raise_if_refused
-from eica_async.runner import run
-from eica_async.swarm import make_node
-from eica_async.topics import Category
+from eica_async.lowlevel import raise_if_refused
 
 from .run import GazeRun
 

@@ -1,4 +1,4 @@
-"""A simulated half-duplex serial link between the bus master and the servos, in virtual time.
+"""A simulated half-duplex serial link between the line master and the servos, in virtual time.
 
 The baud rate sets each packet's transfer time, ``bytes × 10 / baud`` (8N1: a
 start bit, 8 data bits, a stop bit), and the bandwidth: one packet on the wire at
@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from eica_async import _native
+from eica_async import native as _native
 
-from .bus import SimulatedBus
 from .faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind
+from .servoline import SimulatedServoLine
 
 
 @dataclass(slots=True)
@@ -69,18 +69,18 @@ class _Impair:
 
 
 class SerialLink(_native.SimLink):
-    """Master ⇄ bus link. ``send`` puts a packet on the wire; ``read_until`` collects answers
+    """Master ⇄ servo line link. ``send`` puts a packet on the wire; ``read_until`` collects answers
     (both native; see ``_native.SimLink``)."""
 
     def __init__(
         self,
-        bus: SimulatedBus,
+        line: SimulatedServoLine,
         baud: int,
         faults: FaultConfig | None = None,
         dice: Dice | None = None,
         log: FaultLog | None = None,
     ) -> None:
-        self.bus = bus
+        self.line = line
         self._dice = dice or Dice(np.random.default_rng(0))
         self.log = log if log is not None else FaultLog()
         self.faults = faults or FaultConfig()

@@ -11,8 +11,17 @@ import msgpack
 import numpy as np
 import pytest
 
-from eica_async import Codec, CodecError, MessageRegistry, MessageTooLarge, UnknownMessageType
-from eica_async.messages import Action, Message, message, message_fields
+from eica_async import (
+    Action,
+    Codec,
+    CodecError,
+    Message,
+    MessageRegistry,
+    MessageTooLarge,
+    UnknownMessageType,
+    message,
+    message_fields,
+)
 
 REGISTRY = MessageRegistry.with_plugins()
 
@@ -154,8 +163,8 @@ def test_an_application_type_loads_on_first_sight() -> None:
 
 _NO_ARRAYS = """
 import sys
-from eica_async.codec import Codec
-from eica_async.messages import Action, MessageRegistry
+from eica_async._core.codec import Codec
+from eica_async._core.messages import Action, MessageRegistry
 codec = Codec(MessageRegistry.with_plugins())
 msg = Action("head", {"yaw": 0.5}, "plan", 0.7, 1.0, 0.2)
 assert codec.decode(codec.encode(msg)) == msg
@@ -170,7 +179,7 @@ def test_a_process_that_meets_no_array_never_imports_numpy() -> None:
     import subprocess
     import sys
 
-    from eica_async.messages import ArraySample
+    from eica_async import ArraySample
 
     arrays = Codec().encode(ArraySample(1.0, np.arange(3.0)))
     done = subprocess.run([sys.executable, "-c", _NO_ARRAYS, arrays.hex()],

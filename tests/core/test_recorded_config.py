@@ -11,10 +11,8 @@ from pathlib import Path
 import pytest
 
 from actors.viewer.cli import cmd_view, register
-from eica_async import ComponentRegistry, load_config
-from eica_async.recording import read_entries
-from eica_async.runner import run
-from eica_async.sessions import record
+from eica_async import ComponentRegistry, load_config, run
+from eica_async.record import read_entries, record
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -9,7 +9,7 @@ import pytest
 
 from actors.robovie import JOINT_NAMES, RobovieModel
 from actors.robovie.model import DEFAULT_CONFIG
-from eica_async.errors import ConfigError
+from eica_async import ConfigError
 
 
 def test_eleven_joints_with_the_r4_stand_in_ranges(model: RobovieModel) -> None:
@@ -68,10 +68,11 @@ def _config() -> dict[str, Any]:
         (lambda c: c["joints"]["neck_pitch"].update(id=1), "joints.*.id"),
         (lambda c: c["joints"].update(tail={}), "joints.tail"),
         (lambda c: c["head"].update(eye_offset_m=[0.1, 0.2]), "head.eye_offset_m"),
-        (lambda c: c["bus"].update(baud=12345), "bus.baud"),
-        (lambda c: c["bus"]["faults"].update(drop_p=1.5), "bus.faults.drop_p"),
-        (lambda c: c["bus"]["faults"].update(corrupt_bits=4), "bus.faults.corrupt_bits"),
-        (lambda c: c["bus"]["faults"].update(typo_p=0.1), "bus.faults.typo_p"),
+        (lambda c: c["servo_line"].update(baud=12345), "servo_line.baud"),
+        (lambda c: c["servo_line"]["faults"].update(drop_p=1.5), "servo_line.faults.drop_p"),
+        (lambda c: c["servo_line"]["faults"].update(corrupt_bits=4),
+         "servo_line.faults.corrupt_bits"),
+        (lambda c: c["servo_line"]["faults"].update(typo_p=0.1), "servo_line.faults.typo_p"),
     ],
 )
 def test_bad_config_names_the_file_and_key(edit: Any, key: str) -> None:
@@ -100,10 +101,11 @@ def test_unreadable_and_invalid_files(tmp_path: Path) -> None:
          "an integer", 1.5),
         (lambda c: c["joints"]["l_elbow_bend"].pop("lag_tau_s"), "joints.l_elbow_bend.lag_tau_s",
          "a value of type float", "missing"),
-        (lambda c: c["bus"].pop("cycle_s"), "bus.cycle_s", "a value of type float", "missing"),
+        (lambda c: c["servo_line"].pop("cycle_s"), "servo_line.cycle_s", "a value of type float",
+         "missing"),
         (lambda c: c["joints"]["r_elbow_yaw"].update(id=300), "joints.r_elbow_yaw.id",
          "an integer in [0, 252]", 300),
-        (lambda c: c["bus"].update(return_delay_s=0.5), "bus.return_delay_s",
+        (lambda c: c["servo_line"].update(return_delay_s=0.5), "servo_line.return_delay_s",
          "a number in [0.0, 0.01]", 0.5),
         (lambda c: c["joints"]["neck_roll"].update(direction=0), "joints.neck_roll.direction",
          "+1 or -1", 0),

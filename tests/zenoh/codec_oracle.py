@@ -11,8 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from eica_async.errors import CodecError, UnknownMessageType
-from eica_async.messages import Message, MessageRegistry, message_fields
+from eica_async import CodecError, Message, MessageRegistry, UnknownMessageType, message_fields
 
 Check = Callable[[Any], Any]
 

@@ -12,9 +12,7 @@ from codec_oracle import Oracle
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from eica_async.codec import Codec
-from eica_async.errors import CodecError
-from eica_async.messages import MessageRegistry, message_fields
+from eica_async import Codec, CodecError, MessageRegistry, message_fields
 
 EXAMPLES = int(os.environ.get("EICA_HYPOTHESIS_EXAMPLES", "100"))
 REGISTRY = MessageRegistry.with_plugins()
@@ -69,7 +67,7 @@ def test_msgspec_and_the_old_checks_agree(raw: dict[str, Any]) -> None:
 
 def test_a_payload_with_the_version_second_reads_as_before() -> None:
     """Recordings before msgspec put ``_v`` right after ``_t``; keys' order means nothing."""
-    from eica_async.messages import Action
+    from eica_async import Action
 
     data = msgpack.packb({"_t": "eica.Action", "_v": 1, "channel": "head",
                           "command": {"yaw": 1}, "source": "p", "intentionality": 1,

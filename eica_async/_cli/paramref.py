@@ -21,8 +21,8 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
-from .actor import Actor
-from .config import (
+from .._core.actor import Actor
+from .._core.config import (
     ActorSpec,
     ChannelSpec,
     ClockSpec,
@@ -32,7 +32,7 @@ from .config import (
     SwarmSpec,
     TransportSpec,
 )
-from .registry import ComponentRegistry
+from .._core.registry import ComponentRegistry
 
 #: the project's own packages: kinds installed from elsewhere are their authors' to document
 OWN_PACKAGES = ("eica_async", "actors", "transports")
@@ -44,7 +44,7 @@ RUNTIME_SECTIONS: tuple[tuple[str, type], ...] = (
     ("actors[i]", ActorSpec),
 )
 
-_ROOT = str(Path(__file__).resolve().parents[1]) + os.sep
+_ROOT = str(Path(__file__).resolve().parents[2]) + os.sep
 _UNIT_PREFIX = re.compile(r"^([A-Za-z%/°^0-9]{1,8}):\s+")
 _SUFFIX_UNITS = (("_db_per_s", "dB/s"), ("_deg_per_s", "deg/s"), ("_rad_per_s", "rad/s"),
                  ("_m_per_s", "m/s"), ("_per_s", "1/s"), ("_ms", "ms"), ("_s", "s"),

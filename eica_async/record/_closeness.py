@@ -16,7 +16,7 @@ import sys
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
-from .messages import Message, message_fields
+from .._core.messages import Message, message_fields
 
 if TYPE_CHECKING:
     import numpy as np

@@ -21,17 +21,17 @@ from typing import TYPE_CHECKING
 import anyio
 import structlog
 
-from . import runner
+from .._core import runner
+from .._core.config import SwarmConfig, TransportSpec, load_config
+from .._core.errors import EicaError, EscalationError
+from .._core.logs import configure_logging
+from .._core.plugins import of as plugin_entries
 from .argtypes import non_negative, positive
-from .config import SwarmConfig, TransportSpec, load_config
-from .errors import EicaError, EscalationError
-from .logs import configure_logging
-from .plugins import of as plugin_entries
 
 if TYPE_CHECKING:
-    from .node import Node
-    from .registry import ComponentRegistry
-    from .swarm import TraceWriter
+    from .._core.node import Node
+    from .._core.registry import ComponentRegistry
+    from .._core.swarm import TraceWriter
 
 log = structlog.get_logger("eica.cli")
 
@@ -39,7 +39,7 @@ log = structlog.get_logger("eica.cli")
 def _components() -> ComponentRegistry:
     """Every component kind, for a command that loads a config (``eica router`` does not:
     the registry imports the actor base, the integrator and numpy)."""
-    from .registry import ComponentRegistry
+    from .._core.registry import ComponentRegistry
 
     return ComponentRegistry.with_plugins()
 
@@ -246,9 +246,9 @@ def in_one_process_if_virtual(config: SwarmConfig, virtual_flag: bool,
 
 async def _run_node(config: object, registry: ComponentRegistry, virtual: bool | None,
                     args: argparse.Namespace) -> int:
-    from .config import SwarmConfig
-    from .node import raise_if_refused
-    from .swarm import TraceWriter, make_node, open_trace
+    from .._core.config import SwarmConfig
+    from .._core.node import raise_if_refused
+    from .._core.swarm import TraceWriter, make_node, open_trace
 
     assert isinstance(config, SwarmConfig)
     node = make_node(config, virtual=virtual, group=args.group, registry=registry)
@@ -272,7 +272,7 @@ async def _run_node(config: object, registry: ComponentRegistry, virtual: bool |
 
 
 def status_line(node: Node, t0: float) -> str:
-    from .node import actor_status
+    from .._core.node import actor_status
 
     """What a real-time run is doing, in one line: its time, its actors and their health."""
     rows = [actor_status(node, h) for h in list(node.handles.values())]
@@ -338,9 +338,9 @@ def _with_endpoints(config: SwarmConfig, listen: list[str] | None,
 
 async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
                      args: argparse.Namespace) -> int:
-    from .clock import FollowedClock, RealClock
-    from .follow import ClockFollower
-    from .swarm import TraceWriter, make_node, open_trace
+    from .._core.clock import FollowedClock, RealClock
+    from .._core.swarm import TraceWriter, make_node, open_trace
+    from ..record._follow import ClockFollower
 
     clock = FollowedClock() if args.follow_clock else RealClock(args.clock_origin)
     node = make_node(config, virtual=False, group=args.group, registry=registry, clock=clock)
@@ -452,10 +452,10 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
 
 def cmd_status(args: argparse.Namespace) -> int:
-    from .codec import Codec
-    from .messages import MessageRegistry
+    from .._core.codec import Codec
+    from .._core.messages import MessageRegistry
+    from .._core.swarm import make_transport
     from .status import census, render
-    from .swarm import make_transport
 
     config = load_config(args.config, _components())
     transport = make_transport(config, Codec(MessageRegistry.with_plugins()))
@@ -496,8 +496,8 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    from .recording import end_summary
-    from .sessions import record, record_remote
+    from ..record._recording import end_summary
+    from ..record._sessions import record, record_remote
 
     if os.path.isdir(args.out):
         raise EicaError(f"--out {args.out}: is a directory; give the path of a file")
@@ -584,7 +584,7 @@ def _failed_name(out: str) -> str:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .sessions import Replayed, diff_report, equivalent, identical, replay
+    from ..record._sessions import Replayed, diff_report, equivalent, identical, replay
 
     registry = _components()
     config = load_config(args.config, registry)
@@ -635,7 +635,7 @@ def cmd_bench_core(args: argparse.Namespace) -> int:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    from .graph import GraphvizMissing, config_graph, render
+    from .._core.graph import GraphvizMissing, config_graph, render
 
     graph = config_graph(args.config)
     try:
