@@ -6,16 +6,19 @@ everything `AttentionMapProcess` reads: Human-Head's poses, its noise percept an
 frames' index tips. `replay` then steps `GazeInference` and the hands' rule at Gaze-Map's 20 Hz
 on the recording, for any parameters, and scores the estimate against the scenario's truth:
 the median angle to the true eyes-to-target line, and how often the focus is on the true
-target ("away" glances left out). Calibration seeds only (configs/evaluation.toml).
+target ("away" glances left out), what a wrong focus was on, and (``ATTN_MAP=1``) whether a
+gaze map stepped on the focus is ready for Mutual-Attention on the right part. Calibration
+seeds only (configs/evaluation.toml).
 
     python scripts/attention_calibration.py record --seeds 1 2 3 4 --levels 0 0.25 --out DIR
-    python scripts/attention_calibration.py sweep DIR --set min_move_per_noise=0,1,2
+    ATTN_MAP=1 python scripts/attention_calibration.py sweep DIR --set snap=false,true
     python scripts/attention_calibration.py diagnose --seeds 1 2 3 4 --levels 0 0.25
 
-`diagnose` runs the whole swarm and says, for the time the explainer truly looks at an
-object, where mutual attention is lost: the robot at his face, the focus off the object, the
-map not on it (or too weak for Mutual-Attention), the speech condition, or the plans not
-following (docs/decisions/0112).
+`diagnose` runs the whole swarm and counts, for the time the explainer truly looks at an
+object, what perception offered (Mutual-Attention's conditions met with the map on the
+object, or the first that failed: the focus off the object, the map's strongest mode on
+another, the mode weak or not the most recent, speech too short) against what the robot did
+(mutual attention, his face, elsewhere); docs/decisions/0112.
 """
 
 from __future__ import annotations
