@@ -118,8 +118,9 @@ def main() -> None:
             runs[label].append(levels(tree, venv, args.extra, args.timeout)
                                if args.bench == "levels" else
                                bench(tree, venv, args.bench, args.extra, args.timeout))
-            print(f"compare: run {i + 1}/{args.runs} {label}: {time.monotonic() - t0:.0f} s",
-                  file=sys.stderr)
+            shown = "" if args.bench != "levels" else " " + json.dumps(runs[label][-1])
+            print(f"compare: run {i + 1}/{args.runs} {label}: {time.monotonic() - t0:.0f} s"
+                  f"{shown}", file=sys.stderr)
     med = {label: {k: statistics.median(r[k] for r in rs) for k in rs[0]}
            for label, rs in runs.items()}
     ratio = {k: med["this"][k] / v for k, v in med["base"].items()
