@@ -4,6 +4,10 @@ medians, and the ratio of each figure (this tree over the base).
 
     python3 scripts/compare.py gaze --base 4d1755a --runs 3
     python3 scripts/compare.py replay --base main --base-dir /work/wt/base
+    python3 scripts/compare.py servo-line --base-bench bus --base 4d1755a
+
+``--base-bench`` names the bench in the base tree where it had another name (the servo
+line's bench was ``eica bench bus`` before decision 0141).
     python3 scripts/compare.py levels --base 4d1755a --base-dir /work/wt/base
 
 ``levels`` is not a bench: it times ``eica evaluate --levels --jobs 2`` (the six noise-free
@@ -103,6 +107,7 @@ def main() -> None:
     ap.add_argument("--base", default="main", help="commit to compare with (default main)")
     ap.add_argument("--base-dir", type=Path, help="worktree of the base to make or reuse")
     ap.add_argument("--venv", type=Path, default=REPO / ".venv", help="this tree's venv")
+    ap.add_argument("--base-bench", help="the bench's name in the base tree, if it differs")
     ap.add_argument("--runs", type=int, default=3, help="runs of each tree (default 3)")
     ap.add_argument("--timeout", type=float, default=1800.0, help="s per bench run")
     ap.add_argument("extra", nargs="*", help="arguments after --json for the bench")
@@ -113,11 +118,13 @@ def main() -> None:
     runs: dict[str, list[dict[str, float]]] = {"base": [], "this": []}
     for i in range(args.runs):
         # alternating, base first then this tree, so a load that drifts hits both alike
-        for label, tree, venv in (("base", base, base / ".venv"), ("this", REPO, args.venv)):
+        for label, tree, venv, name in (
+                ("base", base, base / ".venv", args.base_bench or args.bench),
+                ("this", REPO, args.venv, args.bench)):
             t0 = time.monotonic()
             runs[label].append(levels(tree, venv, args.extra, args.timeout)
                                if args.bench == "levels" else
-                               bench(tree, venv, args.bench, args.extra, args.timeout))
+                               bench(tree, venv, name, args.extra, args.timeout))
             shown = "" if args.bench != "levels" else " " + json.dumps(runs[label][-1])
             print(f"compare: run {i + 1}/{args.runs} {label}: {time.monotonic() - t0:.0f} s"
                   f"{shown}", file=sys.stderr)
