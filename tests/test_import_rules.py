@@ -8,12 +8,16 @@ functions and ``TYPE_CHECKING`` blocks included), and one class per concept.
 - ``actors``, ``transports`` and ``examples`` import only the runtime's public API: the
   names in the ``__all__`` of ``eica_async`` and its public modules, never a private
   module (a leading underscore: ``eica_async._core``, ``eica_async.record._sessions``).
+- ``eica_async``'s code (not its docstrings and comments) names no transport kind (an
+  ``eica.transports`` entry point): it asks the transport class instead (decision 0144).
 - One ``HeadPose`` and one ``JointState`` class in the product code.
 """
 
 from __future__ import annotations
 
 import ast
+import re
+import tomllib
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -204,3 +208,60 @@ def test_the_runtime_has_no_import_circles() -> None:
         if m not in state:
             visit(m, [m])
     assert circles == []
+
+
+def _transport_kinds() -> list[str]:
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    return sorted(project["entry-points"]["eica.transports"])
+
+
+def _words_in_code(source: str) -> Iterator[tuple[int, str]]:
+    """(line, text) of every string and name in ``source``'s code: docstrings (any string
+    standing alone as a statement) and comments are left out, f-strings' parts are in."""
+    tree = ast.parse(source)
+    prose = {id(n.value) for n in ast.walk(tree)
+             if isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant)}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and isinstance(node.value, str):
+            if id(node) not in prose:
+                yield node.lineno, node.value
+        elif isinstance(node, ast.Name):
+            yield node.lineno, node.id
+        elif isinstance(node, ast.Attribute):
+            yield node.lineno, node.attr
+        elif isinstance(node, ast.arg | ast.keyword) and node.arg:
+            yield node.lineno, node.arg
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            yield node.lineno, node.name
+        elif isinstance(node, ast.alias):
+            yield node.lineno, node.asname or node.name
+
+
+def _kind_names(path: Path, kinds: list[str], root: Path = ROOT) -> list[str]:
+    # whole words: "zenoh" and "transport.zenoh" are names, "inproc_msgs_per_s" is not
+    pattern = re.compile(r"\b(" + "|".join(map(re.escape, kinds)) + r")\b")
+    return sorted(f"{path.relative_to(root)}:{line}: {text!r}"
+                  for line, text in _words_in_code(path.read_text(encoding="utf-8"))
+                  if pattern.search(text))
+
+
+def test_the_runtime_names_no_transport_kind() -> None:
+    kinds = _transport_kinds()
+    assert {"inproc", "zenoh"} <= set(kinds)
+    assert [hit for p in _sources("eica_async") for hit in _kind_names(p, kinds)] == []
+
+
+def test_the_kind_name_reader_sees_code_not_prose(tmp_path: Path) -> None:
+    sample = tmp_path / "sample.py"
+    sample.write_text('''"""Talks zenoh (a docstring)."""
+import os  # over zenoh (a comment)
+
+
+def f(config):
+    """zenoh again"""
+    where = config.transport.zenoh
+    return f"over {where} and {'inproc'}", "transport.zenoh.connect", os.sep
+''', encoding="utf-8")
+    hits = _kind_names(sample, ["inproc", "zenoh"], tmp_path)
+    assert hits == ["sample.py:7: 'zenoh'", "sample.py:8: 'inproc'",
+                    "sample.py:8: 'transport.zenoh.connect'"], hits

@@ -1,4 +1,8 @@
-"""Transports implementing ``eica_async._core.transport.Transport``: in-process and zenoh."""
+"""Transports implementing ``eica_async.Transport``: in-process (the default) and zenoh.
+
+Each registers under ``eica.transports`` in pyproject.toml; its entry point's name is the
+config's ``transport.kind`` and ``[transport.KIND]`` its settings table.
+"""
 
 
 import importlib as _importlib

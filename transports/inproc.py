@@ -7,7 +7,9 @@ exactly as it would be between processes (tests run whole swarms like that).
 
 from __future__ import annotations
 
+import dataclasses
 from collections import defaultdict
+from typing import Any, ClassVar
 
 import structlog
 
@@ -44,7 +46,28 @@ class _Watch:
             self._owner._watches.remove(self)
 
 
+@dataclasses.dataclass(frozen=True, slots=True)
+class InProcSettings:
+    """One process: delivery is a function call on the loop thread."""
+
+    #: encode and decode every message, as between processes
+    roundtrip: bool = False
+
+
 class InProcTransport(Transport):
+    # the transport of a config that names none (and of a virtual run of a multi-group one)
+    default: ClassVar[bool] = True
+    Settings: ClassVar[type | None] = InProcSettings
+
+    @classmethod
+    def from_settings(cls, settings: Any, codec: Codec) -> InProcTransport:
+        return cls(codec, roundtrip=settings.roundtrip)
+
+    @classmethod
+    def stand_in_settings(cls) -> InProcSettings:
+        # standing in for a transport between processes: encode as it would
+        return InProcSettings(roundtrip=True)
+
     def __init__(self, codec: Codec | None = None, roundtrip: bool = False) -> None:
         self.codec = codec or Codec()
         self.roundtrip = roundtrip

@@ -26,6 +26,7 @@ from .._core.config import SwarmConfig, TransportSpec, load_config
 from .._core.errors import EicaError, EscalationError
 from .._core.logs import configure_logging
 from .._core.plugins import of as plugin_entries
+from .._core.transport import Transport, default_kind, kinds, transport_class
 from .argtypes import non_negative, positive
 
 if TYPE_CHECKING:
@@ -74,9 +75,11 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     node.add_argument("--duration", type=positive, default=None)
     node.add_argument("--trace", default=None)
     node.add_argument("--listen", action="append", default=None, metavar="ENDPOINT",
-                      help="override transport.zenoh.listen for this node (repeatable)")
+                      help="listen here instead of where the config's transport settings "
+                           "say, for this node (repeatable)")
     node.add_argument("--connect", action="append", default=None, metavar="ENDPOINT",
-                      help="override transport.zenoh.connect for this node (repeatable)")
+                      help="connect here instead of where the config's transport settings "
+                           "say, for this node (repeatable)")
     node.add_argument("--die-with-parent", type=int, default=None, metavar="PID",
                       help="stop (SIGTERM) when the parent process PID dies: eica launch sets it, "
                       "so no node outlives its launcher, even one killed with SIGKILL")
@@ -94,8 +97,8 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     launch = sub.add_parser("launch", help="start every group as a supervised child process")
     launch.add_argument("config")
     launch.add_argument("--router", nargs="?", const="", default=None, metavar="ENDPOINT",
-                        help="also run `eica router` (default endpoint: the first of "
-                             "transport.zenoh.connect)")
+                        help="also run the transport's router (default endpoint: where "
+                             "the config's nodes connect)")
     launch.add_argument("--trace-dir", default=None, help="each group writes <group>.jsonl here")
     launch.add_argument("--stats-dir", default=None, help="each group writes <group>.json here")
     launch.add_argument("--follow-clock", action="store_true", help="passed to every node")
@@ -134,8 +137,8 @@ def build_parser(plugins: bool | str = True) -> argparse.ArgumentParser:
     rec.add_argument("--virtual", action="store_true")
     rec.add_argument("--duration", type=positive, default=None)
     rec.add_argument("--remote", action="store_true",
-                     help="run only a recorder node on the config's transport (zenoh), "
-                          "recording eica/** from every machine")
+                     help="run only a recorder node on the config's transport (one that "
+                          "crosses processes), recording eica/** from every machine")
     rec.add_argument("--foxglove-json", nargs="*", default=None, metavar="KEYEXPR",
                      help="also write these topics (default: state, percept, trace, command, "
                           "reflex) as JSON on json/<key> channels, which Foxglove decodes")
@@ -230,18 +233,35 @@ def in_one_process_if_virtual(config: SwarmConfig, virtual_flag: bool,
     Virtual time races ahead of a real network's delivery, so such a run would not be the
     same twice: its groups run here over the in-process bus instead (encoding every message,
     as between processes), and one line says so. One group alone cannot be run that way."""
-    if not (virtual_flag or config.clock.mode == "virtual") or config.transport.kind == "inproc":
+    if not (virtual_flag or config.clock.mode == "virtual"):
         return config
+    if not config.transport.cls.crosses_processes:
+        return config
+    kind = config.transport.resolved_kind
     if group is not None:
-        raise EicaError(f"{config.file}: transport.kind is {config.transport.kind!r}: one group "
+        raise EicaError(f"{config.file}: transport.kind is {kind!r}: one group "
                         "cannot run in virtual time (its peers would not keep to its clock); "
                         "leave out --group to run every group in this process, or run in "
                         "real time")
+    local = default_kind()
     print(f"eica: virtual time: the groups of {config.file} ({', '.join(config.groups)}) run "
-          f"in this process over the in-process bus, not over {config.transport.kind}, so "
+          f"in this process over the in-process bus, not over {kind}, so "
           "the run is the same every time", file=sys.stderr)
-    local = TransportSpec(kind="inproc", roundtrip=True)
-    return dataclasses.replace(config, transport=local)
+    stand_in = TransportSpec(kind=local,
+                             settings={local: transport_class(local).stand_in_settings()})
+    return dataclasses.replace(config, transport=stand_in)
+
+
+def _crossing(config: SwarmConfig, what: str) -> type[Transport]:
+    """The config's transport class, or one line saying ``what`` needs one that crosses
+    processes (and which installed ones do)."""
+    cls = config.transport.cls
+    if cls.crosses_processes:
+        return cls
+    crossing = [k for k in kinds() if transport_class(k).crosses_processes]
+    raise EicaError(f"{config.file}: transport.kind is {config.transport.resolved_kind!r}; "
+                    f"{what} needs a transport that crosses processes (installed: "
+                    f"{', '.join(crossing) or 'none'})")
 
 
 async def _run_node(config: object, registry: ComponentRegistry, virtual: bool | None,
@@ -319,21 +339,23 @@ def cmd_node(args: argparse.Namespace) -> int:
     config = load_config(args.config, registry)
     if args.group not in config.groups:
         raise EicaError(f"{args.config}: no group {args.group!r} (groups: {config.groups})")
-    if config.transport.kind == "inproc":
+    if not config.transport.cls.crosses_processes:
         log.warning("an in-process transport in a node of its own talks to no one")
-    config = _with_endpoints(config, args.listen, args.connect)
+    config = with_endpoints(config, args.listen, args.connect)
     return runner.run(_run_group, config, registry, args)
 
 
-def _with_endpoints(config: SwarmConfig, listen: list[str] | None,
-                    connect: list[str] | None) -> SwarmConfig:
-    """One swarm config for every machine: each node names its own endpoints."""
-    table = dict(config.transport.zenoh)
-    if listen is not None:
-        table["listen"] = listen
-    if connect is not None:
-        table["connect"] = connect
-    return config.replace(transport=dataclasses.replace(config.transport, zenoh=table))
+def with_endpoints(config: SwarmConfig, listen: list[str] | None,
+                   connect: list[str] | None) -> SwarmConfig:
+    """One swarm config for every machine: each node names its own endpoints (the
+    transport says how they enter its settings)."""
+    if listen is None and connect is None:
+        return config
+    spec = config.transport
+    kind = spec.resolved_kind
+    settings = spec.cls.with_endpoints(spec.chosen, listen, connect)
+    return config.replace(transport=TransportSpec(kind=kind,
+                                                  settings={**spec.settings, kind: settings}))
 
 
 async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
@@ -352,7 +374,7 @@ async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
             # Subscriptions (trace, clock) need an open session: start it before the node.
             await node.transport.start()
             trace = TraceWriter(node, out) if out is not None else None
-            tg.start_soon(_warn_if_alone, node.transport, config, args.group)
+            tg.start_soon(_warn_if_alone, node.transport, args.group)
             if isinstance(clock, FollowedClock):
                 follower = ClockFollower(clock, node.bus)
                 log.info("waiting for the replay clock", group=args.group)
@@ -374,19 +396,12 @@ async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
     return int(args.end_code) if _print_result(node) else 0
 
 
-async def _warn_if_alone(transport: object, config: SwarmConfig, group: str) -> None:
-    """One warning when, a lease after its session opened, a node has found no router and
-    no peer: its messages reach no one (a router not started, a wrong endpoint)."""
-    info = getattr(getattr(transport, "session", None), "info", None)
-    if info is None:  # not zenoh
-        return
-    lease_s = float(config.transport.zenoh.get("lease_ms", 10_000)) / 1000.0
-    await anyio.sleep(lease_s)
-    if not list(info.routers_zid()) and not list(info.peers_zid()):
-        connect = list(config.transport.zenoh.get("connect", [])) or ["(no endpoint)"]
-        log.warning(f"no router or peer found within the lease ({lease_s:g} s) at "
-                    f"{', '.join(connect)}: is `eica router` running there? (or launch "
-                    "with --router)", group=group)
+async def _warn_if_alone(transport: Transport, group: str) -> None:
+    """One warning when a node, once its transport had time to look, has found no one:
+    its messages reach no one (a router not started, a wrong endpoint)."""
+    warning = await transport.check_reach()
+    if warning is not None:
+        log.warning(warning, group=group)
 
 
 def _write_stats(path: str, name: str, transport: object) -> None:
@@ -405,19 +420,15 @@ def cmd_launch(args: argparse.Namespace) -> int:
     from .launch import RUN_ENDED_EXIT, Child, launch, router_argv
 
     config = load_config(args.config, _components())
-    if config.transport.kind == "inproc":
-        raise EicaError(f"{args.config}: transport.kind is 'inproc'; launching groups as "
-                        "processes needs a transport that crosses processes ('zenoh')")
+    cls = _crossing(config, "launching groups as processes")
+    settings = config.transport.chosen
     services = []
     router_at: list[str] = []
     if args.router is not None:
-        listen = [args.router] if args.router else list(config.transport.zenoh.get("connect", []))
-        if not listen:
-            raise EicaError(f"{args.config}: --router needs an endpoint (or "
-                            "transport.zenoh.connect)")
-        router_at = listen
+        words, router_at = cls.router_command(settings, args.config,
+                                              [args.router] if args.router else [])
         services.append(Child("router", router_argv(
-            args.config, listen, options=("--die-with-parent", str(os.getpid())))))
+            words, options=("--die-with-parent", str(os.getpid())))))
     for d in (args.trace_dir, args.stats_dir):
         if d:
             Path(d).mkdir(parents=True, exist_ok=True)
@@ -433,12 +444,10 @@ def cmd_launch(args: argparse.Namespace) -> int:
             out += ["--stats", str(Path(args.stats_dir) / f"{group}.json")]
         return out
 
-    connect = list(config.transport.zenoh.get("connect", []))
     where = (f"a router started here on {', '.join(router_at)}" if router_at
-             else f"the router or peers at {', '.join(connect)}" if connect
-             else "peers found by scouting")
-    print(f"eica: launch: {len(config.groups)} groups ({', '.join(config.groups)}) over zenoh, "
-          f"through {where}", file=sys.stderr, flush=True)
+             else cls.reach(settings))
+    print(f"eica: launch: {len(config.groups)} groups ({', '.join(config.groups)}) over "
+          f"{config.transport.resolved_kind}, through {where}", file=sys.stderr, flush=True)
 
     async def main() -> None:
         async with anyio.create_task_group() as tg:
@@ -473,9 +482,9 @@ def cmd_status(args: argparse.Namespace) -> int:
     else:
         render(rows)
     if not rows:  # an empty table says nothing about why
-        connect = ", ".join(config.transport.zenoh.get("connect", [])) or "scouting"
+        reach = config.transport.cls.reach(config.transport.chosen)
         print(f"eica: status: no actor of robot {config.swarm.robot!r} answered within "
-              f"{args.wait:g} s (through {connect}): is the swarm running (eica launch) and "
+              f"{args.wait:g} s (through {reach}): is the swarm running (eica launch) and "
               "its router reachable?", file=sys.stderr)
         return 1
     return 0
@@ -512,9 +521,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     if args.remote:
         if args.virtual:
             raise EicaError("--remote records a live swarm: it cannot be --virtual")
-        if config.transport.kind == "inproc":
-            raise EicaError(f"{args.config}: transport.kind is 'inproc'; a remote recorder "
-                            "needs a transport that crosses processes ('zenoh')")
+        _crossing(config, "a remote recorder")
     elif (args.virtual or config.clock.mode == "virtual") and args.duration is None:
         raise EicaError("a virtual-time recording needs --duration")
     else:

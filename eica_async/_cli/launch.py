@@ -2,9 +2,9 @@
 
 A crashed group is restarted with exponential back-off; Ctrl-C or SIGTERM
 stops all of them (SIGTERM first, SIGKILL for any still alive after the grace
-period). Only transports that cross processes (zenoh) make sense here.
+period). Only transports that cross processes make sense here.
 
-*Services* (a zenoh router) start before the groups, are supervised the same
+*Services* (the transport's router) start before the groups, are supervised the same
 way, and stop after them, so the nodes can close their sessions cleanly.
 """
 
@@ -65,13 +65,12 @@ def node_argv(config_path: str, group: str, extra: Sequence[str] = (),
             *node_extra]
 
 
-def router_argv(config_path: str, listen: Sequence[str], extra: Sequence[str] = (),
+def router_argv(words: Sequence[str], extra: Sequence[str] = (),
                 options: Sequence[str] = ()) -> list[str]:
-    """``eica router`` (a command plugin of the zenoh transport) for ``config_path``;
-    ``extra`` goes before the command (``--log-level``...), ``options`` after it."""
-    listens = [a for ep in listen for a in ("--listen", ep)]
-    return [sys.executable, "-m", "eica_async", *extra, "router", "--config", config_path,
-            *listens, *options]
+    """The transport's router: ``words`` are its ``eica`` command (``Transport.router_command``,
+    a command plugin of the transport); ``extra`` goes before the command (``--log-level``...),
+    ``options`` after it."""
+    return [sys.executable, "-m", "eica_async", *extra, *words, *options]
 
 
 async def supervise(child: Child, backoff: Backoff, stopping: anyio.Event,

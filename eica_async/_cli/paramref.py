@@ -33,6 +33,7 @@ from .._core.config import (
     TransportSpec,
 )
 from .._core.registry import ComponentRegistry
+from .._core.transport import default_kind, kinds, transport_class
 
 #: the project's own packages: kinds installed from elsewhere are their authors' to document
 OWN_PACKAGES = ("eica_async", "actors", "transports")
@@ -183,6 +184,25 @@ def _section(title: str, cls: type, where: str = "") -> list[str]:
     return [*out, ""]
 
 
+def _transport_sections() -> list[str]:
+    """``[transport]``: its ``kind``, then each installed transport's own settings table
+    (from the transport's ``Settings`` dataclass: the runtime names none of them)."""
+    known = kinds()
+    meaning = _comments(TransportSpec).get("kind", "")
+    out = ["### `[transport]`", "", f'- **`kind`** (str, one of the installed: '
+           f'{", ".join(known)}; default "{default_kind()}"): {meaning}', ""]
+    for kind in known:
+        cls = transport_class(kind)
+        if cls.__module__.split(".")[0] not in OWN_PACKAGES:
+            continue
+        where = f"{cls.__module__}.{cls.__qualname__}"
+        if cls.Settings is None:
+            out += [f"### `[transport.{kind}]` ({where})", "", "No parameters.", ""]
+        else:
+            out += _section(f"[transport.{kind}]", cls.Settings, where)
+    return out
+
+
 def own_kinds(registry: ComponentRegistry) -> list[tuple[str, type[Actor]]]:
     """(kind, actor class) of every registered kind this project ships."""
     kinds = []
@@ -205,7 +225,8 @@ def reference(registry: ComponentRegistry, kinds: Iterable[str] | None = None) -
                   "*Our choice* marks a value the paper does not give, with the reason.", "",
                   "## Runtime sections", ""]
         for title, cls in RUNTIME_SECTIONS:
-            lines += _section(f"[{title}]", cls)
+            lines += _transport_sections() if cls is TransportSpec else _section(f"[{title}]",
+                                                                                 cls)
         lines += ["## Component kinds", "",
                   "The `params` table of an actor (`[[actors]]`, or a component under "
                   "`gaze.setup`) of each kind.", ""]

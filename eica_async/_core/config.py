@@ -16,6 +16,7 @@ from .schema import build
 
 if TYPE_CHECKING:  # the registry's replay kind reads configs: no import circle
     from .registry import ComponentRegistry
+    from .transport import Transport
 
 
 Mode = Literal["select", "blend"]
@@ -103,11 +104,63 @@ class SupervisionSpec:
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class TransportSpec:
-    kind: Literal["inproc", "zenoh"] = "inproc"
-    #: in-process only: encode and decode every message, as between processes
-    roundtrip: bool = False
-    #: passed to the zenoh transport's settings (see transports/zenoh)
-    zenoh: dict[str, Any] = dataclasses.field(default_factory=dict)
+    """``[transport]``: ``kind`` names an installed transport (an ``eica.transports`` entry
+    point); a ``[transport.KIND]`` table holds each transport's own settings, checked by
+    that transport at load (decision 0144)."""
+
+    #: the transport: an installed ``eica.transports`` entry point; left out: the one
+    #: installed as the default (the in-process transport)
+    kind: str | None = None
+    #: KIND -> that transport's checked settings, one per ``[transport.KIND]`` table
+    settings: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+    @property
+    def resolved_kind(self) -> str:
+        from .transport import default_kind
+
+        return self.kind if self.kind is not None else default_kind()
+
+    @property
+    def cls(self) -> type[Transport]:
+        """The transport's class (imports it)."""
+        from .transport import transport_class
+
+        return transport_class(self.resolved_kind)
+
+    @property
+    def chosen(self) -> Any:
+        """The settings of the chosen kind (its defaults when the config has no table)."""
+        kind = self.resolved_kind
+        if kind in self.settings:
+            return self.settings[kind]
+        return self.cls.settings_from_table({}, "<defaults>", f"transport.{kind}")
+
+
+def transport_spec(data: Any, file: str) -> TransportSpec:
+    """``[transport]`` checked: a known kind, and every ``[transport.KIND]`` table checked by
+    its own transport (so a third party's table is as strict as ours)."""
+    from .transport import kinds, transport_class
+
+    if not isinstance(data, dict):
+        raise ConfigError(file, "transport", "a table", type(data).__name__)
+    known = kinds()
+    kind = data.get("kind")
+    if kind is not None and kind not in known:
+        raise ConfigError(file, "transport.kind",
+                          f"an installed transport, one of {', '.join(known)}", kind)
+    settings: dict[str, Any] = {}
+    for key, table in data.items():
+        if key == "kind":
+            continue
+        if key not in known:
+            raise ConfigError(file, f"transport.{key}",
+                              "kind, or a settings table named after an installed transport "
+                              f"([transport.KIND], KIND one of {', '.join(known)})",
+                              "unknown key")
+        if not isinstance(table, dict):
+            raise ConfigError(file, f"transport.{key}", "a table", table)
+        settings[key] = transport_class(key).settings_from_table(table, file, f"transport.{key}")
+    return TransportSpec(kind=kind, settings=settings)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -198,10 +251,11 @@ def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 def config_from_mapping(data: dict[str, Any], file: str = "<memory>",
                         registry: ComponentRegistry | None = None) -> SwarmConfig:
-    core = {k: v for k, v in data.items() if k in _CORE_SECTIONS}
+    core = {k: v for k, v in data.items() if k in _CORE_SECTIONS and k != "transport"}
     extra = {k: v for k, v in data.items() if k not in _CORE_SECTIONS}
     cfg = build(SwarmConfig, core, file, "")
-    cfg = dataclasses.replace(cfg, extra=extra, file=file)
+    transport = transport_spec(data.get("transport", {}), file)
+    cfg = dataclasses.replace(cfg, transport=transport, extra=extra, file=file)
     _check_names(cfg)
     if registry is not None:
         from .graph import build_graph  # the graph reads the config's types

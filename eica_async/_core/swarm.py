@@ -10,7 +10,6 @@ import json
 from pathlib import Path
 from typing import IO, Any
 
-from . import plugins
 from .clock import Clock, RealClock, VirtualClock
 from .codec import Codec
 from .config import SwarmConfig
@@ -22,15 +21,9 @@ from .transport import Transport
 
 
 def make_transport(config: SwarmConfig, codec: Codec) -> Transport:
+    """The config's transport, found through its entry point and built from its settings."""
     spec = config.transport
-    for ep in plugins.of("eica.transports"):
-        if ep.name == spec.kind:
-            cls = ep.load()
-            if spec.kind == "inproc":
-                return cls(codec, roundtrip=spec.roundtrip)  # type: ignore[no-any-return]
-            settings = cls.settings_from_mapping(spec.zenoh, config.file, "transport.zenoh")
-            return cls(settings, codec)  # type: ignore[no-any-return]
-    raise LookupError(f"no transport named {spec.kind!r} is installed")
+    return spec.cls.from_settings(spec.chosen, codec)
 
 
 def make_node(config: SwarmConfig, *, virtual: bool | None = None, group: str | None = None,

@@ -1,20 +1,34 @@
-"""The Transport interface that ``transports/`` implement (in-process, zenoh).
+"""The Transport interface that ``transports/`` implement, and how a config names one.
 
 A transport moves messages between nodes. Handlers it calls always run on the
 node's event-loop thread, one at a time, so the delivery styles built on top
 (streams and latest-value slots, in ``bus``) need no locks; a transport whose
 library calls back on foreign threads hands samples over itself.
+
+Transports register as entry points of ``eica.transports`` (the name is the config's
+``transport.kind``). The runtime knows none of them by name: it asks the class for its
+settings (``[transport.KIND]``), its construction and, for the launcher and ``eica node``,
+its endpoints and its router (decision 0144).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from abc import ABC, abstractmethod
-from collections.abc import Callable
-from typing import Protocol
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
+from . import plugins
+from .errors import ConfigError, EicaError
 from .messages import Message
 from .topics import QoS
+
+if TYPE_CHECKING:
+    from .codec import Codec
+
+#: the entry point group transports register in
+GROUP = "eica.transports"
 
 Handler = Callable[[str, Message], None]
 PresenceHandler = Callable[[str, bool], None]
@@ -37,6 +51,66 @@ class TransportStats:
 
 class Transport(ABC):
     stats: TransportStats
+
+    #: whether nodes in different OS processes reach each other through it: ``eica launch``,
+    #: ``eica node`` and ``eica record --remote`` need one that does
+    crosses_processes: ClassVar[bool] = False
+    #: the transport of a config that names none. Exactly one installed transport says so,
+    #: and it must not cross processes: a virtual-time run of a multi-group config runs on
+    #: it too (``stand_in_settings``)
+    default: ClassVar[bool] = False
+    #: the frozen dataclass of its ``[transport.KIND]`` table (None: it takes no settings);
+    #: ``settings_from_table`` builds it and ``eica params`` documents it
+    Settings: ClassVar[type | None] = None
+
+    @classmethod
+    def settings_from_table(cls, table: Mapping[str, Any], file: str, path: str) -> Any:
+        """Check a config's ``[transport.KIND]`` table at load, before anything runs; a
+        mistake is a ``ConfigError`` naming ``file`` and the key under ``path``."""
+        from .schema import build
+
+        if cls.Settings is None:
+            if table:
+                raise ConfigError(file, f"{path}.{next(iter(table))}",
+                                  "no keys (this transport takes no settings)", "unknown key")
+            return None
+        return build(cls.Settings, table, file, path)
+
+    @classmethod
+    @abstractmethod
+    def from_settings(cls, settings: Any, codec: Codec) -> Transport:
+        """A transport for one node, from what ``settings_from_table`` returned."""
+
+    @classmethod
+    def stand_in_settings(cls) -> Any:
+        """The default transport's settings when it stands in, in one process, for one that
+        crosses processes: as close to crossing as it can come (e.g. encoding every message)."""
+        return cls.settings_from_table({}, "<stand-in>", "transport")
+
+    @classmethod
+    def with_endpoints(cls, settings: Any, listen: Sequence[str] | None,
+                       connect: Sequence[str] | None) -> Any:
+        """``settings`` with this node's own endpoints (``eica node --listen/--connect``): one
+        config serves every machine. None leaves that side as configured."""
+        raise EicaError(f"{cls.__name__} has no endpoints to set (--listen, --connect)")
+
+    @classmethod
+    def reach(cls, settings: Any) -> str:
+        """How a node finds the others, for a message: "the router or peers at ..."."""
+        return "this process only"
+
+    @classmethod
+    def router_command(cls, settings: Any, config_path: str,
+                       endpoints: Sequence[str]) -> tuple[list[str], list[str]]:
+        """The ``eica`` words that start this transport's router for ``config_path``
+        (``eica launch --router``) and where it listens: ``endpoints``, or by default where
+        the nodes connect. ``EicaError`` when it has none or no endpoint is known."""
+        raise EicaError(f"{cls.__name__} has no router")
+
+    async def check_reach(self) -> str | None:
+        """Wait while a newly started transport looks for its peers; then a warning line if
+        it found none (its messages reach no one), else None."""
+        return None
 
     async def start(self) -> None:  # noqa: B027 (optional hook, not abstract)
         """Bind to the running event loop; called once before use."""
@@ -64,3 +138,40 @@ class Transport(ABC):
     @abstractmethod
     async def aclose(self) -> None:
         """Release everything; further use raises ``ClosedError``."""
+
+
+def kinds() -> tuple[str, ...]:
+    """The installed transports' names (``transport.kind``), without importing them."""
+    return tuple(dict.fromkeys(ep.name for ep in plugins.of(GROUP)))
+
+
+@functools.cache
+def transport_class(kind: str) -> type[Transport]:
+    """The class of transport ``kind``; ``LookupError`` when none is installed so."""
+    for ep in plugins.of(GROUP):
+        if ep.name == kind:
+            cls = ep.load()
+            if not (isinstance(cls, type) and issubclass(cls, Transport)):
+                raise EicaError(f"entry point {GROUP}:{kind} ({ep.value}) is not a Transport")
+            return cls
+    raise LookupError(f"no transport named {kind!r} is installed (known: {', '.join(kinds())})")
+
+
+@functools.cache
+def default_kind() -> str:
+    """The one installed transport that declares itself the default (``Transport.default``)."""
+    found = [k for k in kinds() if transport_class(k).default]
+    if len(found) != 1:
+        raise EicaError(f"{GROUP}: exactly one installed transport must be the default "
+                        f"(Transport.default = True); found {found or 'none'} among "
+                        f"{list(kinds())}")
+    cls = transport_class(found[0])
+    if cls.crosses_processes:
+        raise EicaError(f"{GROUP}:{found[0]}: the default transport must not cross processes")
+    return found[0]
+
+
+def forget() -> None:
+    """Forget the classes looked up (after ``plugins.refresh``: a test registering one)."""
+    transport_class.cache_clear()
+    default_kind.cache_clear()

@@ -6,6 +6,7 @@ import io
 from pathlib import Path
 
 from eica_async import ComponentRegistry, load_config, make_node, run
+from eica_async._core.config import transport_spec
 from eica_async._core.swarm import TraceWriter
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -15,7 +16,8 @@ def _trace(roundtrip: bool = False, seconds: float = 12.0) -> tuple[str, object]
     registry = ComponentRegistry.with_plugins()
     cfg = load_config(ROOT / "configs" / "example.toml", registry)
     if roundtrip:
-        cfg = cfg.replace(transport=type(cfg.transport)(kind="inproc", roundtrip=True))
+        table = {"kind": "inproc", "inproc": {"roundtrip": True}}
+        cfg = cfg.replace(transport=transport_spec(table, cfg.file))
     node = make_node(cfg, virtual=True, registry=registry)
     out = io.StringIO()
     TraceWriter(node, out)

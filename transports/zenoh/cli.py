@@ -36,8 +36,9 @@ def base_settings(config_path: str | None) -> ZenohSettings | None:
         return None
     from eica_async import load_config
 
-    config = load_config(config_path)
-    return ZenohSettings.from_mapping(config.transport.zenoh, config.file, "transport.zenoh")
+    config = load_config(config_path)  # checks [transport.zenoh] as a node's load does
+    settings = config.transport.settings.get("zenoh")  # none: zenoh's defaults
+    return settings if isinstance(settings, ZenohSettings) else None
 
 
 def cmd_router(args: argparse.Namespace) -> int:

@@ -54,19 +54,31 @@ CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class ZenohSettings:
+    """Between processes and machines, over eclipse-zenoh 1.x (docs/deployment.md)."""
+
+    #: "peer", "client" or "router" (zenoh's session modes; nodes are peers)
     mode: str = "peer"
+    #: endpoints to connect to, e.g. the router's ["tcp/192.168.10.1:7447"]
     connect: tuple[str, ...] = ()
+    #: endpoints to listen on; loopback only unless told otherwise
     listen: tuple[str, ...] = ("tcp/127.0.0.1:0",)
+    #: find peers by multicast (off: only the explicit endpoints)
     multicast_scouting: bool = False
-    lease_ms: int | None = None          # None: zenoh's default (10 000 ms)
-    keep_alive: int | None = None        # keep-alives per lease; None: zenoh's default (4)
+    #: ms: how long a silent link counts as alive; unset: zenoh's default (10 000 ms)
+    lease_ms: int | None = None
+    #: keep-alives per lease; unset: zenoh's default (4)
+    keep_alive: int | None = None
+    #: [transport.zenoh.tls]: root_ca, certificate, private_key (PEM files), mutual
     tls: TlsSettings | None = None
+    #: [transport.zenoh.access_control]: zenoh's ACL table, as zenoh takes it
     access_control: Mapping[str, Any] | None = None
+    #: messages: the receive hand-off queue per QoS class
     handoff: HandoffSizes = HandoffSizes()
     drain_batch: int = 512               # messages per loop callback before yielding
     presence_keyexpr: str = "eica/**"    # the liveliness space ``peers()`` tracks
     sequence_numbers: bool = True        # attach (sender, seq) so receivers count gaps
-    extra: Mapping[str, Any] = dataclasses.field(default_factory=dict)  # zenoh key -> value
+    #: any other zenoh config key -> value ("connect/retry" = {...})
+    extra: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], file: str = "<config>",

@@ -18,7 +18,7 @@ import os
 import struct
 import threading
 import weakref
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from typing import Any
 
 import anyio
@@ -31,13 +31,13 @@ from eica_async import (
     CodecError,
     Message,
     QoS,
-    Transport,
     TransportError,
     TransportStats,
 )
 from eica_async.lowlevel import Handler, PresenceHandler, intersects, qos_of
 
 from .handoff import Handoff, Inbox
+from .kind import ZenohKind
 from .settings import ZenohSettings
 
 log = structlog.get_logger(__name__)
@@ -221,14 +221,9 @@ class _Watch:
         self.owner._close_watch(self)
 
 
-class ZenohTransport(Transport):
-    """Publish/subscribe and presence over one zenoh session per node."""
-
-    @classmethod
-    def settings_from_mapping(cls, data: Mapping[str, Any], file: str = "<config>",
-                              key_prefix: str = "transport.zenoh") -> ZenohSettings:
-        """The settings a config's ``[transport.zenoh]`` table describes (``make_transport``)."""
-        return ZenohSettings.from_mapping(data, file, key_prefix)
+class ZenohTransport(ZenohKind):
+    """Publish/subscribe and presence over one zenoh session per node (its settings table,
+    endpoints and router: ``ZenohKind``)."""
 
     def __init__(self, settings: ZenohSettings, codec: Codec) -> None:
         self.settings, self.codec = settings, codec
