@@ -70,53 +70,63 @@ _WHERE = {
 }
 
 if TYPE_CHECKING:
-    from .confirming import AnnotatedConfirming, NodDetector, NodParams, pitch_down
-    from .control import (
-        NO_CHANGE,
-        BePolite,
-        BePoliteParams,
-        DurationTimer,
-        IntentionChange,
-        LookAtHuman,
-        LookAtHumanParams,
-        MutualAttention,
-        MutualAttentionParams,
-        Plan,
-        angle_to,
-        line_of_sight_angle,
-        looking_at,
-        looking_at_batch,
-        reverse_proportion,
-    )
-    from .errors import GazeInputError, InvalidParameter
-    from .gazefocus import GazeFocus, GazeFocusParams, gaze_focus, gaze_focus_batch
-    from .gazemap import Component, GazeComponents, GazeEvent, GazeMap, GazeMapParams
-    from .headpose import FittedPose, HeadFitParams, PoseFit, PoseFits, fit_pose, fit_poses
-    from .headtracker import HeadTracker
-    from .motorplans import (
-        FollowFace,
-        FollowFaceParams,
-        FollowFaceState,
-        FollowGaze,
-        FollowGazeParams,
-        FollowGazeState,
-        FollowObject,
-        FollowObjectParams,
-        FollowObjectState,
-        LookAround,
-        LookAroundParams,
-        LookAroundState,
-        PlanInputs,
-    )
-    from .posehistory import PoseHistory
-    from .speaking import (
-        PowerSpeechDetector,
-        PowerSpeechParams,
-        SpectralSpeechDetector,
-        SpectralSpeechParams,
-        SpeechDetector,
-        SpeechSegmenter,
-    )
+    from .confirming import AnnotatedConfirming as AnnotatedConfirming
+    from .confirming import NodDetector as NodDetector
+    from .confirming import NodParams as NodParams
+    from .confirming import pitch_down as pitch_down
+    from .control import NO_CHANGE as NO_CHANGE
+    from .control import BePolite as BePolite
+    from .control import BePoliteParams as BePoliteParams
+    from .control import DurationTimer as DurationTimer
+    from .control import IntentionChange as IntentionChange
+    from .control import LookAtHuman as LookAtHuman
+    from .control import LookAtHumanParams as LookAtHumanParams
+    from .control import MutualAttention as MutualAttention
+    from .control import MutualAttentionParams as MutualAttentionParams
+    from .control import Plan as Plan
+    from .control import angle_to as angle_to
+    from .control import line_of_sight_angle as line_of_sight_angle
+    from .control import looking_at as looking_at
+    from .control import looking_at_batch as looking_at_batch
+    from .control import reverse_proportion as reverse_proportion
+    from .errors import GazeInputError as GazeInputError
+    from .errors import InvalidParameter as InvalidParameter
+    from .gazefocus import GazeFocus as GazeFocus
+    from .gazefocus import GazeFocusParams as GazeFocusParams
+    from .gazefocus import gaze_focus as gaze_focus
+    from .gazefocus import gaze_focus_batch as gaze_focus_batch
+    from .gazemap import Component as Component
+    from .gazemap import GazeComponents as GazeComponents
+    from .gazemap import GazeEvent as GazeEvent
+    from .gazemap import GazeMap as GazeMap
+    from .gazemap import GazeMapParams as GazeMapParams
+    from .headpose import FittedPose as FittedPose
+    from .headpose import HeadFitParams as HeadFitParams
+    from .headpose import PoseFit as PoseFit
+    from .headpose import PoseFits as PoseFits
+    from .headpose import fit_pose as fit_pose
+    from .headpose import fit_poses as fit_poses
+    from .headtracker import HeadTracker as HeadTracker
+    from .motorplans import FollowFace as FollowFace
+    from .motorplans import FollowFaceParams as FollowFaceParams
+    from .motorplans import FollowFaceState as FollowFaceState
+    from .motorplans import FollowGaze as FollowGaze
+    from .motorplans import FollowGazeParams as FollowGazeParams
+    from .motorplans import FollowGazeState as FollowGazeState
+    from .motorplans import FollowObject as FollowObject
+    from .motorplans import FollowObjectParams as FollowObjectParams
+    from .motorplans import FollowObjectState as FollowObjectState
+    from .motorplans import LookAround as LookAround
+    from .motorplans import LookAroundParams as LookAroundParams
+    from .motorplans import LookAroundState as LookAroundState
+    from .motorplans import PlanInputs as PlanInputs
+    from .posehistory import PoseHistory as PoseHistory
+    from .speaking import PowerSpeechDetector as PowerSpeechDetector
+    from .speaking import PowerSpeechParams as PowerSpeechParams
+    from .speaking import SpectralSpeechDetector as SpectralSpeechDetector
+    from .speaking import SpectralSpeechParams as SpectralSpeechParams
+    from .speaking import SpeechDetector as SpeechDetector
+    from .speaking import SpeechSegmenter as SpeechSegmenter
 
 
 __getattr__ = _lazy_names(__name__, _WHERE, globals())
