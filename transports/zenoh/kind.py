@@ -54,7 +54,9 @@ class ZenohKind(Transport):
         connect = list(settings.connect)
         if connect:
             return f"the router or peers at {', '.join(connect)}"
-        return "peers found by scouting" if settings.multicast_scouting else "no endpoint"
+        if settings.multicast_scouting:
+            return "peers found by multicast scouting"
+        return "no endpoint (transport.zenoh.connect is empty, multicast scouting off)"
 
     @classmethod
     def router_command(cls, settings: Any, config_path: str,
