@@ -26,7 +26,7 @@ from .._core.config import SwarmConfig, TransportSpec, load_config
 from .._core.errors import EicaError, EscalationError
 from .._core.logs import configure_logging
 from .._core.plugins import of as plugin_entries
-from .._core.transport import Transport, default_kind, kinds, transport_class
+from .._core.transport import Transport, default_kind, importable, transport_class
 from .argtypes import non_negative, positive
 
 if TYPE_CHECKING:
@@ -258,7 +258,7 @@ def _crossing(config: SwarmConfig, what: str) -> type[Transport]:
     cls = config.transport.cls
     if cls.crosses_processes:
         return cls
-    crossing = [k for k in kinds() if transport_class(k).crosses_processes]
+    crossing = [k for k, c in importable()[0].items() if c.crosses_processes]
     raise EicaError(f"{config.file}: transport.kind is {config.transport.resolved_kind!r}; "
                     f"{what} needs a transport that crosses processes (installed: "
                     f"{', '.join(crossing) or 'none'})")

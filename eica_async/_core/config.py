@@ -11,7 +11,7 @@ import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from .errors import ConfigError, require
+from .errors import ConfigError, EicaError, require
 from .schema import build
 
 if TYPE_CHECKING:  # the registry's replay kind reads configs: no import circle
@@ -139,7 +139,7 @@ class TransportSpec:
 def transport_spec(data: Any, file: str) -> TransportSpec:
     """``[transport]`` checked: a known kind, and every ``[transport.KIND]`` table checked by
     its own transport (so a third party's table is as strict as ours)."""
-    from .transport import kinds, transport_class
+    from .transport import kinds
 
     if not isinstance(data, dict):
         raise ConfigError(file, "transport", "a table", type(data).__name__)
@@ -148,6 +148,8 @@ def transport_spec(data: Any, file: str) -> TransportSpec:
     if kind is not None and kind not in known:
         raise ConfigError(file, "transport.kind",
                           f"an installed transport, one of {', '.join(known)}", kind)
+    if kind is not None:
+        _importable(kind, file, "transport.kind")
     settings: dict[str, Any] = {}
     for key, table in data.items():
         if key == "kind":
@@ -159,8 +161,18 @@ def transport_spec(data: Any, file: str) -> TransportSpec:
                               "unknown key")
         if not isinstance(table, dict):
             raise ConfigError(file, f"transport.{key}", "a table", table)
-        settings[key] = transport_class(key).settings_from_table(table, file, f"transport.{key}")
+        cls = _importable(key, file, f"transport.{key}")
+        settings[key] = cls.settings_from_table(table, file, f"transport.{key}")
     return TransportSpec(kind=kind, settings=settings)
+
+
+def _importable(kind: str, file: str, key: str) -> type[Transport]:
+    from .transport import transport_class
+
+    try:
+        return transport_class(kind)
+    except EicaError as exc:  # installed but not importable (its library missing)
+        raise ConfigError(file, key, "a transport that can be imported", str(exc)) from exc
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

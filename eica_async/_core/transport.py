@@ -150,21 +150,37 @@ def transport_class(kind: str) -> type[Transport]:
     """The class of transport ``kind``; ``LookupError`` when none is installed so."""
     for ep in plugins.of(GROUP):
         if ep.name == kind:
-            cls = ep.load()
+            try:
+                cls = ep.load()
+            except ImportError as exc:  # its library missing: one line, not a traceback
+                raise EicaError(f"transport {kind!r} ({ep.value}) cannot be imported: "
+                                f"{exc}") from exc
             if not (isinstance(cls, type) and issubclass(cls, Transport)):
                 raise EicaError(f"entry point {GROUP}:{kind} ({ep.value}) is not a Transport")
             return cls
     raise LookupError(f"no transport named {kind!r} is installed (known: {', '.join(kinds())})")
 
 
+def importable() -> tuple[dict[str, type[Transport]], list[str]]:
+    """The installed transports that import (kind -> class), and why the others do not."""
+    classes, broken = {}, []
+    for k in kinds():
+        try:
+            classes[k] = transport_class(k)
+        except EicaError as exc:  # its library missing: it is not the one wanted here
+            broken.append(str(exc))
+    return classes, broken
+
+
 @functools.cache
 def default_kind() -> str:
     """The one installed transport that declares itself the default (``Transport.default``)."""
-    found = [k for k in kinds() if transport_class(k).default]
+    classes, broken = importable()
+    found = [k for k, cls in classes.items() if cls.default]
     if len(found) != 1:
         raise EicaError(f"{GROUP}: exactly one installed transport must be the default "
                         f"(Transport.default = True); found {found or 'none'} among "
-                        f"{list(kinds())}")
+                        f"{list(kinds())}" + "".join(f"; {b}" for b in broken))
     cls = transport_class(found[0])
     if cls.crosses_processes:
         raise EicaError(f"{GROUP}:{found[0]}: the default transport must not cross processes")

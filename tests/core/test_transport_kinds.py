@@ -50,12 +50,14 @@ class FooTransport(InProcTransport):
 
 
 def _install(where: Path, default: bool = False) -> None:
-    """A distribution ``foo-transport`` with an ``eica.transports`` entry point ``foo``."""
+    """A distribution ``foo-transport`` with an ``eica.transports`` entry point ``foo``, and
+    ``broken``, whose module is missing (a transport whose library is not installed)."""
     (where / "foo_transport.py").write_text(FOO.replace("{default}", str(default)))
     info = where / "foo_transport-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: foo-transport\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[eica.transports]\nfoo = foo_transport:FooTransport\n")
+    (info / "entry_points.txt").write_text("[eica.transports]\nfoo = foo_transport:FooTransport\n"
+                                           "broken = no_such_transport_module:Nothing\n")
 
 
 @pytest.fixture
@@ -127,6 +129,20 @@ def test_an_unknown_table_names_its_key(foo: Path) -> None:
     with pytest.raises(ConfigError) as err:
         load_config(path)
     assert err.value.key == "transport.bar" and "[transport.KIND]" in str(err.value)
+
+
+@pytest.mark.parametrize(("text", "key"), [
+    ('[transport]\nkind = "broken"\n', "transport.kind"),
+    ('[transport.broken]\nx = 1\n', "transport.broken"),
+])
+def test_a_transport_that_cannot_be_imported_is_one_line_at_load(
+        foo: Path, text: str, key: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        load_config(_config(foo, text))
+    assert err.value.key == key and "no_such_transport_module" in str(err.value)
+    assert "\n" not in str(err.value)
+    # and it does not keep the others from loading: the default is still found
+    assert load_config(_config(foo, "")).transport.resolved_kind == transport.default_kind()
 
 
 def test_the_default_is_the_transport_that_says_so(foo: Path) -> None:
