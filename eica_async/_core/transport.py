@@ -77,9 +77,11 @@ class Transport(ABC):
         return build(cls.Settings, table, file, path)
 
     @classmethod
-    @abstractmethod
     def from_settings(cls, settings: Any, codec: Codec) -> Transport:
-        """A transport for one node, from what ``settings_from_table`` returned."""
+        """A transport for one node, from what ``settings_from_table`` returned. Not abstract:
+        a transport built only in code (a test's) need not be buildable from a config."""
+        raise EicaError(f"{cls.__name__} cannot be built from a config (it has no "
+                        "from_settings)")
 
     @classmethod
     def stand_in_settings(cls) -> Any:
