@@ -40,10 +40,10 @@ class HandoffSizes:
     flood, so its queues are larger; sensor data is replaced by newer data anyway.
     """
 
-    sensor: int = 1024
-    default: int = 4096
-    control: int = 16384
-    reflex: int = 16384
+    sensor: int = 1024      # messages: sensors and states (newer data replaces them)
+    default: int = 4096     # messages: percepts, actions, traces, status
+    control: int = 16384    # messages: commands and control (never lost behind a flood)
+    reflex: int = 16384     # messages: reflex and safety
 
     def of(self, qos: QoS) -> int:
         return int(getattr(self, qos.value))
