@@ -142,7 +142,7 @@ def bench_others(seed: int = 0) -> dict[str, float]:
     vad = SpectralSpeechDetector()
     block = 0.01 * rng.normal(size=320)
     lah, bp, ma = LookAtHuman(), BePolite(), MutualAttention()
-    fg, inputs = FollowGaze(), PlanInputs(gaze_focus=np.array([0.5, 0.0, 0.8]))
+    fg, inputs = FollowGaze(), PlanInputs(gaze_focus=(0.5, 0.0, 0.8))
     clock = iter(np.arange(0.0, 1e6, 0.02).tolist())
 
     def control() -> None:

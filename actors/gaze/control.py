@@ -18,14 +18,15 @@ heads looking past each other in parallel).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
 import numpy as np
 
-from actors.gaze._arrays import BoolArray, FloatArray, as_float, is_float3
-from actors.gaze.errors import require
+from actors.gaze._arrays import BoolArray, FloatArray
+from actors.gaze.errors import GazeInputError, require
 
 
 class Plan(StrEnum):
@@ -35,6 +36,9 @@ class Plan(StrEnum):
     FOLLOW_FACE = "followFace"
     FOLLOW_OBJECT = "followObject"
     FOLLOW_GAZE = "followGaze"
+
+
+_PLAN_NAMES = tuple(p.value for p in Plan)
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,17 +52,13 @@ class IntentionChange:
 
     def as_dict(self) -> dict[str, float]:
         """{plan name: delta} for the plans whose delta is not zero."""
-        pairs = (
-            (Plan.LOOK_AROUND, self.look_around),
-            (Plan.FOLLOW_FACE, self.follow_face),
-            (Plan.FOLLOW_OBJECT, self.follow_object),
-            (Plan.FOLLOW_GAZE, self.follow_gaze),
-        )
-        return {plan.value: d for plan, d in pairs if d != 0.0}
+        deltas = (self.look_around, self.follow_face, self.follow_object, self.follow_gaze)
+        return {plan: d for plan, d in zip(_PLAN_NAMES, deltas, strict=True) if d != 0.0}
 
     def is_zero(self) -> bool:
         """True when no plan changes."""
-        return not self.as_dict()
+        return (self.look_around == 0.0 and self.follow_face == 0.0
+                and self.follow_object == 0.0 and self.follow_gaze == 0.0)
 
     def __add__(self, other: IntentionChange) -> IntentionChange:
         return IntentionChange(
@@ -76,11 +76,8 @@ NO_CHANGE = IntentionChange()
 
 
 def angle_to(pos_a: Any, dir_a: Any, pos_b: Any) -> FloatArray:
-    """Angle (rad) between a's line of sight and the direction from a to b; broadcasts over
-    leading axes of (..., 3) inputs."""
-    a3, d3, b3 = _floats3(pos_a), _floats3(dir_a), _floats3(pos_b)
-    if a3 is not None and d3 is not None and b3 is not None:
-        return _angle3(a3, d3, b3)
+    """Angle (rad) between a's line of sight and the direction from a to b, over stacks
+    (..., 3), for whole runs; one point at a step is `sight_angle`'s."""
     a = np.asarray(pos_a, dtype=np.float64)
     d = np.asarray(dir_a, dtype=np.float64)
     rel = np.asarray(pos_b, dtype=np.float64) - a
@@ -90,44 +87,33 @@ def angle_to(pos_a: Any, dir_a: Any, pos_b: Any) -> FloatArray:
     return ang
 
 
-def _floats3(v: Any) -> tuple[float, float, float] | None:
-    """A single 3-vector (a tuple of floats, as messages carry them, or a float64 (3,)
-    array) as plain floats; None for anything else (the numpy path takes it)."""
-    if is_float3(v):
-        return v  # type: ignore[no-any-return]
-    if isinstance(v, np.ndarray) and v.shape == (3,) and v.dtype == np.float64:
-        x, y, z = v.tolist()
-        return x, y, z
-    return None
-
-
-def _angle3(a: tuple[float, float, float], d: tuple[float, float, float],
-            b: tuple[float, float, float]) -> FloatArray:
-    """`angle_to` for one triple in plain floats, with numpy's operations in numpy's order
-    (its sums over 3 values add left to right from 0.0), so the same bits; arccos stays
-    numpy's (its SIMD arccos need not round as libm's does)."""
-    (ax, ay, az), (dx, dy, dz), (bx, by, bz) = a, d, b
+def sight_angle(pos_a: Sequence[float], dir_a: Sequence[float], pos_b: Sequence[float]) -> float:
+    """`angle_to` for one point: the angle (rad) between a's line of sight and the direction
+    from a to b; NaN when either has no direction (zero length) or a value is NaN."""
+    (ax, ay, az), (dx, dy, dz), (bx, by, bz) = (
+        _point(pos_a, "pos_a"), _point(dir_a, "dir_a"), _point(pos_b, "pos_b"))
     rx, ry, rz = bx - ax, by - ay, bz - az
-    dot = 0.0 + rx * dx + ry * dy + rz * dz
-    den = math.sqrt(0.0 + rx * rx + ry * ry + rz * rz) * math.sqrt(0.0 + dx * dx + dy * dy
-                                                                    + dz * dz)
-    if den != 0.0:
+    dot = rx * dx + ry * dy + rz * dz
+    den = math.sqrt(rx * rx + ry * ry + rz * rz) * math.sqrt(dx * dx + dy * dy + dz * dz)
+    if den == 0.0:  # x / 0 as numpy has it: NaN for 0 / 0, else +-inf (clipped to +-1)
+        cos = math.nan if dot == 0.0 or dot != dot else math.copysign(1.0, dot)
+    else:
         cos = dot / den
-    else:  # numpy's x / 0 (its NaN's sign too), without the warning
-        with np.errstate(invalid="ignore", divide="ignore"):
-            cos = float(np.divide(dot, den))
-    ang: FloatArray = _ARCCOS(-1.0 if cos < -1.0 else 1.0 if cos > 1.0 else cos)
-    return ang
+    return math.acos(-1.0 if cos < -1.0 else 1.0 if cos > 1.0 else cos)
 
 
-_ARCCOS = np.arccos
+def _point(v: Sequence[float], what: str) -> tuple[float, float, float]:
+    try:
+        x, y, z = v
+        return float(x), float(y), float(z)
+    except (TypeError, ValueError) as exc:
+        raise GazeInputError(f"{what}: expected a 3-vector, got {v!r}") from exc
 
 
-def looking_at(pos_a: Any, dir_a: Any, pos_b: Any, tol: float) -> bool:
+def looking_at(pos_a: Sequence[float], dir_a: Sequence[float], pos_b: Sequence[float],
+               tol: float) -> bool:
     """Whether a (position, line of sight) looks at point b within `tol` rad."""
-    a3 = _floats3(pos_a)
-    return bool(angle_to(as_float(pos_a, (3,), "pos_a") if a3 is None else a3, dir_a, pos_b)
-                <= tol)
+    return sight_angle(pos_a, dir_a, pos_b) <= tol
 
 
 def looking_at_batch(pos_a: Any, dir_a: Any, pos_b: Any, tol: float) -> BoolArray:
@@ -136,10 +122,11 @@ def looking_at_batch(pos_a: Any, dir_a: Any, pos_b: Any, tol: float) -> BoolArra
     return hit
 
 
-def line_of_sight_angle(h_pos: Any, h_dir: Any, r_pos: Any, r_dir: Any) -> float:
+def line_of_sight_angle(h_pos: Sequence[float], h_dir: Sequence[float],
+                        r_pos: Sequence[float], r_dir: Sequence[float]) -> float:
     """`ang` of Algorithms 1-2: the human's and the robot's angles off the line joining their
     heads, summed; 0 in mutual gaze (see module doc)."""
-    return float(angle_to(h_pos, h_dir, r_pos) + angle_to(r_pos, r_dir, h_pos))
+    return sight_angle(h_pos, h_dir, r_pos) + sight_angle(r_pos, r_dir, h_pos)
 
 
 def reverse_proportion(ang: float, scale: float) -> float:

@@ -1,40 +1,40 @@
 """The four motor plans as small explicit state machines.
 
-Each plan's `step(now, inputs)` returns the point (3,) the robot's head should look at, or
-None when the plan has nothing to say (the actor then emits no action). `state` names the
-current state; `transitions` counts state changes. All plans read one `PlanInputs` record.
+Each plan's `step(now, inputs)` returns the point (x, y, z) the robot's head should look at,
+or None when the plan has nothing to say (the actor then emits no action). `state` names
+the current state; `transitions` counts state changes. All plans read one `PlanInputs`
+record. Points are tuples of floats, as the bus messages carry them: a plan only holds,
+compares and hands on a handful of points, with no numeric work worth an array.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
 
-from actors.gaze._arrays import FloatArray
-from actors.gaze.errors import require
+from actors.gaze.errors import GazeInputError, require
+
+Point = tuple[float, float, float]
 
 
-def _empty_places() -> FloatArray:
-    return np.zeros((0, 3))
-
-
-@dataclass(slots=True, eq=False)
+@dataclass(frozen=True, slots=True)
 class PlanInputs:
-    """What the motor plans see at one step (None = not available). Not frozen: each plan
-    builds one every step, and a frozen dataclass's ``__init__`` costs twice as much."""
+    """What the motor plans see at one step (None = not available). Points may be any
+    3-sequence of numbers (a message's tuple, a (3,) array); the plans read them as floats."""
 
-    human_face: FloatArray | None = None
+    human_face: Sequence[float] | None = None
     """the human head's position (3,), from Human-Head."""
-    gaze_focus: FloatArray | None = None
+    gaze_focus: Sequence[float] | None = None
     """the human's current gaze focus point (3,)."""
     strongest_id: int | None = None
     """id of the gaze map's strongest component."""
-    strongest_mu: FloatArray | None = None
+    strongest_mu: Sequence[float] | None = None
     """that component's mean (3,)."""
-    places: FloatArray = field(default_factory=_empty_places)
+    places: Sequence[Sequence[float]] = ()
     """(K, 3) salient places for lookAround, most salient first (e.g. the map's means)."""
 
 
@@ -95,24 +95,21 @@ class LookAround(_Machine):
         super().__init__(LookAroundState.SCANNING)
         self.params = p = params or LookAroundParams()
         yaws = np.asarray(p.scan_yaws)
-        self._scan = np.stack(
-            [
-                p.scan_distance * np.cos(yaws),
-                p.scan_distance * np.sin(yaws),
-                np.full(yaws.shape, p.scan_height),
-            ],
-            axis=1,
-        )
+        self._scan: tuple[Point, ...] = tuple(zip(
+            (p.scan_distance * np.cos(yaws)).tolist(),
+            (p.scan_distance * np.sin(yaws)).tolist(),
+            [float(p.scan_height)] * len(yaws), strict=True))
         self._index = 0
         self._dwell_from = -math.inf
 
-    def step(self, now: float, inputs: PlanInputs) -> FloatArray | None:
+    def step(self, now: float, inputs: PlanInputs) -> Point | None:
         places = inputs.places
         state = LookAroundState.VISITING if len(places) else LookAroundState.SCANNING
         if state is not self.state:
             self._go(state, now)
             self._index, self._dwell_from = 0, now
-        points = places if state is LookAroundState.VISITING else self._scan
+        points: Sequence[Sequence[float]] = (
+            places if state is LookAroundState.VISITING else self._scan)
         dwell = (
             self.params.dwell_s if state is LookAroundState.VISITING else (self.params.scan_dwell_s)
         )
@@ -121,7 +118,7 @@ class LookAround(_Machine):
         if now - self._dwell_from >= dwell:
             self._index += 1
             self._dwell_from = now
-        return np.array(points[self._index % len(points)], dtype=np.float64)
+        return _point(points[self._index % len(points)], "places")
 
 
 # -- followFace ----------------------------------------------------------------------------
@@ -160,13 +157,13 @@ class FollowFace(_Machine):
     def __init__(self, params: FollowFaceParams | None = None) -> None:
         super().__init__(FollowFaceState.SEARCHING)
         self.params = params or FollowFaceParams()
-        self._last: FloatArray | None = None
+        self._last: Point | None = None
         self._seen = -math.inf
 
-    def step(self, now: float, inputs: PlanInputs) -> FloatArray | None:
-        face = inputs.human_face
-        if face is not None and _finite3(face):
-            self._last, self._seen = np.array(face, dtype=np.float64), now
+    def step(self, now: float, inputs: PlanInputs) -> Point | None:
+        face = None if inputs.human_face is None else _point(inputs.human_face, "human_face")
+        if face is not None and _finite(face):
+            self._last, self._seen = face, now
             self._go(FollowFaceState.TRACKING, now)
             return self._last
         if self._last is not None and now - self._seen <= self.params.lost_timeout_s:
@@ -207,19 +204,19 @@ class FollowObject(_Machine):
         super().__init__(FollowObjectState.IDLE)
         self.params = params or FollowObjectParams()
         self.target_id: int | None = None
-        self._target: FloatArray | None = None
+        self._target: Point | None = None
         self._held_from = -math.inf
 
-    def step(self, now: float, inputs: PlanInputs) -> FloatArray | None:
+    def step(self, now: float, inputs: PlanInputs) -> Point | None:
         sid, mu = inputs.strongest_id, inputs.strongest_mu
         if sid is None or mu is None:
             self._go(FollowObjectState.IDLE, now)
             self.target_id, self._target = None, None
             return None
         if sid == self.target_id:
-            self._target = np.array(mu, dtype=np.float64)  # the mode's mean moves
+            self._target = _point(mu, "strongest_mu")  # the mode's mean moves
         elif self.target_id is None or now - self._held_from >= self.params.min_hold_s:
-            self.target_id, self._target = sid, np.array(mu, dtype=np.float64)
+            self.target_id, self._target = sid, _point(mu, "strongest_mu")
             self._held_from = now
         self._go(FollowObjectState.TRACKING, now)
         return self._target
@@ -263,18 +260,18 @@ class FollowGaze(_Machine):
     def __init__(self, params: FollowGazeParams | None = None) -> None:
         super().__init__(FollowGazeState.IDLE)
         self.params = params or FollowGazeParams()
-        self._target: FloatArray | None = None
-        self._anchor: FloatArray | None = None
+        self._target: Point | None = None
+        self._anchor: Point | None = None
         self._seen = -math.inf
 
-    def step(self, now: float, inputs: PlanInputs) -> FloatArray | None:
-        p, focus = self.params, inputs.gaze_focus
-        if focus is None or not _finite3(focus):
+    def step(self, now: float, inputs: PlanInputs) -> Point | None:
+        p = self.params
+        f = None if inputs.gaze_focus is None else _point(inputs.gaze_focus, "gaze_focus")
+        if f is None or not _finite(f):
             if now - self._seen > p.lost_s:
                 self._go(FollowGazeState.IDLE, now)
                 self._target = self._anchor = None
             return self._target
-        f = np.array(focus, dtype=np.float64)
         self._seen = now
         if self.state is FollowGazeState.FOLLOWING and self._near(f, self._target):
             self._target = f
@@ -288,19 +285,22 @@ class FollowGaze(_Machine):
             self._target = f
         return self._target
 
-    def _near(self, a: FloatArray, b: FloatArray | None) -> bool:
+    def _near(self, a: Point, b: Point | None) -> bool:
         if b is None:
             return False
-        if a.shape == (3,) and b.shape == (3,):  # plain floats: cheaper than numpy for 3
-            (ax, ay, az), (bx, by, bz) = a.tolist(), b.tolist()
-            dx, dy, dz = ax - bx, ay - by, az - bz
-            return math.sqrt(dx * dx + dy * dy + dz * dz) <= self.params.stable_radius
-        return float(np.linalg.norm(a - b)) <= self.params.stable_radius
+        (ax, ay, az), (bx, by, bz) = a, b
+        dx, dy, dz = ax - bx, ay - by, az - bz
+        return math.sqrt(dx * dx + dy * dy + dz * dz) <= self.params.stable_radius
 
 
-def _finite3(v: FloatArray) -> bool:
-    """Whether every value is finite (a 3-vector is tested in plain floats)."""
-    if isinstance(v, np.ndarray) and v.shape == (3,):
-        x, y, z = v.tolist()
-        return math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
-    return bool(np.isfinite(v).all())
+def _point(v: Sequence[float], what: str) -> Point:
+    """A 3-sequence of numbers as a point of floats; `GazeInputError` for anything else."""
+    try:
+        x, y, z = v
+        return float(x), float(y), float(z)
+    except (TypeError, ValueError) as exc:
+        raise GazeInputError(f"{what}: expected a point (x, y, z), got {v!r}") from exc
+
+
+def _finite(p: Point) -> bool:
+    return math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])

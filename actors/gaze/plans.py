@@ -8,6 +8,7 @@ integrated target into neck angles.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -15,6 +16,7 @@ import numpy as np
 from actors.robovie.topics import HEAD
 from eica_async import InputPort, MotorPlan, Topic
 
+from .messages import GazeMapState, HeadPose
 from .motorplans import (
     FollowFace,
     FollowFaceParams,
@@ -63,12 +65,11 @@ class FollowGazePlanParams:
 
 
 class _GazePlan(MotorPlan):
+    """A machine behind a plan's shell: each step fades the plan's intentionality, reads the
+    percepts its machine needs (``plan_inputs``) and bids the machine's target on ``head``."""
+
     base_rate_hz: ClassVar[float] = 25.0
     machine_cls: ClassVar[type[Any]]
-    #: the ``PlanInputs`` its machine reads; the others are left at their defaults (each plan
-    #: steps 25 times a second, and the map's sort and search cost more than the machines)
-    needs: ClassVar[frozenset[str]] = frozenset(
-        {"human_face", "gaze_focus", "strongest", "places"})
     input_ports: ClassVar[tuple[InputPort, ...]] = (HUMAN_HEAD, GAZE_MAP)
     #: the channel it acts on: gaze targets for the head
     output_ports: ClassVar[tuple[Topic[Any], ...]] = (HEAD,)
@@ -85,60 +86,68 @@ class _GazePlan(MotorPlan):
             fade = max(0.0, 1.0 - self.params.decay_per_s * (now - self._last))
             self.set_own_intentionality(self.intentionality * fade)
         self._last = now
-        target = self.machine.step(now, self._inputs())
+        target = self.machine.step(now, self.plan_inputs(self._human.value, self._map.value))
         if target is not None:
-            x, y, z = target.tolist()
-            self.act(HEAD, {"x": float(x), "y": float(y), "z": float(z)})
+            x, y, z = target
+            self.act(HEAD, {"x": x, "y": y, "z": z})
 
-    def _inputs(self) -> PlanInputs:
-        human, gmap = self._human.value, self._map.value
-        needs = self.needs
-        face = None if human is None or not human.valid or "human_face" not in needs else (
-            np.asarray(human.position))  # a stale pose (valid False) is no face
-        if gmap is None:
-            return PlanInputs(human_face=face)
-        focus = None
-        if "gaze_focus" in needs and gmap.focus is not None and gmap.focus_target != "robot":
-            focus = np.asarray(gmap.focus)
-        strongest_id, strongest_mu = None, None
-        if "strongest" in needs and gmap.strongest >= 0:
-            strongest_id = gmap.strongest
-            strongest_mu = gmap.means[_first_index(gmap.ids, gmap.strongest)]
-        if "places" not in needs:
-            return PlanInputs(human_face=face, gaze_focus=focus, strongest_id=strongest_id,
-                              strongest_mu=strongest_mu)
-        order = (-gmap.weights).argsort(kind="stable")  # the method: np.argsort's wrapper costs
-        return PlanInputs(human_face=face, gaze_focus=focus, strongest_id=strongest_id,
-                          strongest_mu=strongest_mu, places=gmap.means[order])
+    def plan_inputs(self, human: HeadPose | None, gmap: GazeMapState | None) -> PlanInputs:
+        """What this plan's machine reads of the percepts (the rest left unset)."""
+        raise NotImplementedError
 
 
 class LookAroundPlan(_GazePlan):
     Params: ClassVar[type[Any]] = LookAroundPlanParams
     machine_cls = LookAround
-    needs = frozenset({"places"})
+
+    def plan_inputs(self, human: HeadPose | None, gmap: GazeMapState | None) -> PlanInputs:
+        return PlanInputs() if gmap is None else PlanInputs(places=places_by_weight(gmap))
 
 
 class FollowFacePlan(_GazePlan):
     Params: ClassVar[type[Any]] = FollowFacePlanParams
     machine_cls = FollowFace
-    needs = frozenset({"human_face"})
+
+    def plan_inputs(self, human: HeadPose | None, gmap: GazeMapState | None) -> PlanInputs:
+        # a stale pose (valid False) is no face
+        return PlanInputs(human_face=human.position if human is not None and human.valid
+                          else None)
 
 
 class FollowObjectPlan(_GazePlan):
     Params: ClassVar[type[Any]] = FollowObjectPlanParams
     machine_cls = FollowObject
-    needs = frozenset({"strongest"})
+
+    def plan_inputs(self, human: HeadPose | None, gmap: GazeMapState | None) -> PlanInputs:
+        if gmap is None or gmap.strongest < 0:
+            return PlanInputs()
+        return PlanInputs(strongest_id=gmap.strongest,
+                          strongest_mu=gmap.means[_first_index(gmap.ids, gmap.strongest)].tolist())
 
 
 class FollowGazePlan(_GazePlan):
     Params: ClassVar[type[Any]] = FollowGazePlanParams
     machine_cls = FollowGaze
-    needs = frozenset({"gaze_focus"})
+
+    def plan_inputs(self, human: HeadPose | None, gmap: GazeMapState | None) -> PlanInputs:
+        if gmap is None or gmap.focus is None or gmap.focus_target == "robot":
+            return PlanInputs()
+        return PlanInputs(gaze_focus=gmap.focus)
+
+
+def places_by_weight(gmap: GazeMapState) -> list[list[float]]:
+    """The map's means, strongest first (equal weights keep the map's order, NaN last)."""
+    weights, means = gmap.weights.tolist(), gmap.means.tolist()
+
+    def strength(i: int) -> float:
+        w: float = weights[i]
+        return -w if w == w else math.inf
+
+    return [means[i] for i in sorted(range(len(weights)), key=strength)]
 
 
 def _first_index(ids: np.ndarray, wanted: int) -> int:
-    """Where ``wanted`` first occurs in ``ids`` (a handful of ids: a list search is cheaper
-    than numpy's compare and flatnonzero); IndexError when it does not."""
+    """Where ``wanted`` first occurs in ``ids``; IndexError when it does not."""
     try:
         return ids.tolist().index(wanted)  # type: ignore[no-any-return]
     except ValueError:

@@ -55,7 +55,6 @@ class _Steering(Process):
         return None if h is None or r is None or not h.valid else (h, r)
 
     def angle(self, h: HeadPose, r: HeadPose) -> float:
-        # the messages' float tuples go in as they are: angle_to takes them in plain floats
         g = self._gaze.value
         direction = g.direction if g is not None and abs(g.stamp - h.stamp) <= _GAZE_FRESH_S \
             else h.direction
