@@ -7,17 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from actors.gaze._arrays import BoolArray, FloatArray, IntArray, as_float, is_float3
+from actors.gaze._arrays import BoolArray, FloatArray, IntArray, as_float
 from actors.gaze.errors import GazeInputError, require
-
-
-def _row3(value: Any, what: str) -> Any:
-    """A (3,) row to store: float arrays of that shape and 3-tuples of floats (as the
-    Human-Head process hands them) as they are, the rest checked."""
-    if is_float3(value) or (
-            isinstance(value, np.ndarray) and value.shape == (3,) and value.dtype == np.float64):
-        return value
-    return as_float(value, (3,), what)
 
 
 class PoseHistory:
@@ -46,8 +37,8 @@ class PoseHistory:
         slot = float(math.floor(now * self.rate_hz))
         if slot <= self._slot:
             return False
-        p = _row3(position, "position")
-        d = _row3(direction, "direction")
+        p = as_float(position, (3,), "position")
+        d = as_float(direction, (3,), "direction")
         self._slot = slot
         i = self._head
         self._t[i] = now
