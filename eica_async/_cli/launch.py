@@ -6,16 +6,30 @@ period). Only transports that cross processes (zenoh) make sense here.
 
 *Services* (a zenoh router) start before the groups, are supervised the same
 way, and stop after them, so the nodes can close their sessions cleanly.
+
+On Linux each child is a fork of the launcher (``spawn``), which has already imported
+what a node runs; elsewhere, or with ``EICA_LAUNCH_SPAWN=exec``, a new interpreter
+(decision 0162).
 """
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
+import contextvars
+import ctypes
 import dataclasses
+import gc
+import importlib
 import math
+import os
 import signal
 import subprocess
 import sys
+import threading
+import traceback
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import anyio
 import anyio.abc
@@ -53,7 +67,7 @@ class Backoff:
 class Child:
     group: str
     argv: list[str]
-    proc: anyio.abc.Process | None = None
+    proc: anyio.abc.Process | ForkedProcess | None = None
     starts: int = 0
     exits: list[int] = dataclasses.field(default_factory=list)
 
@@ -74,15 +88,194 @@ def router_argv(config_path: str, listen: Sequence[str], extra: Sequence[str] = 
             *listens, *options]
 
 
+# --- starting a child ----------------------------------------------------------------------
+#: ``EICA_LAUNCH_SPAWN``: "fork" (the default on Linux) or "exec" (a new interpreter)
+SPAWN_ENV = "EICA_LAUNCH_SPAWN"
+_STOP = {signal.SIGINT, signal.SIGTERM}
+_PR_SET_NAME = 15
+#: what a node imports before its actors run, imported once here before the first fork so
+#: that every child has it already (shared pages, no second import per child)
+NODE_MODULES = ("eica_async._core.swarm", "eica_async._core.node", "eica_async._core.clock",
+                "eica_async.record._follow", "transports.zenoh.transport",
+                "transports.zenoh.router", "transports.zenoh.cli")
+
+
+def spawn_method() -> str:
+    """How ``spawn`` starts an ``eica`` child here: "fork" or "exec".
+
+    Fork needs Linux (macOS forbids forking a process that may have started threads of
+    its frameworks), the main thread (signal wake-ups belong to it) and a launcher that
+    has opened no zenoh session (zenoh's runtime threads would not survive the fork).
+    """
+    asked = os.environ.get(SPAWN_ENV, "").strip().lower()
+    if asked in ("exec", "fork"):
+        wanted = asked
+    elif asked:
+        raise EicaError(f"{SPAWN_ENV}={asked!r}: expected 'fork' or 'exec'")
+    else:
+        wanted = "fork"
+    if (wanted == "fork" and sys.platform == "linux"
+            and threading.current_thread() is threading.main_thread()):
+        return "fork"
+    return "exec"
+
+
+def preload_node_modules() -> None:
+    """Import what a node needs, once, before forking (a missing one is left to the child,
+    which reports it as an exec'd child would)."""
+    for name in NODE_MODULES:
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
+    # What is loaded now lives as long as each child: out of every collector's walk
+    # (and its pages stay shared: a collection writes to the objects it visits).
+    gc.freeze()
+
+
+async def spawn(argv: list[str]) -> anyio.abc.Process | ForkedProcess:
+    """Start ``argv`` in a session of its own, stdin closed, stdout and stderr shared.
+
+    An ``eica`` command (``sys.executable -m eica_async ...``, what ``node_argv`` and
+    ``router_argv`` build) is forked from this process when ``spawn_method()`` allows: the
+    child runs ``eica_async``'s ``main`` on the same words without starting an interpreter
+    or importing anything again (~1-2 s of a loaded machine's CPU per child).
+    """
+    eica_prefix = [sys.executable, "-m", "eica_async"]
+    if argv[:3] == eica_prefix and spawn_method() == "fork":
+        return fork_eica(argv[3:], argv)
+    # A session of its own: a terminal's Ctrl-C reaches the launcher alone, which stops
+    # each child with one SIGTERM (--die-with-parent covers a launcher killed outright).
+    return await anyio.open_process(argv, stdin=subprocess.DEVNULL, stdout=None, stderr=None,
+                                    start_new_session=True)
+
+
+class ForkedProcess:
+    """A forked child, waited for through a pidfd on the launcher's loop (the part of
+    ``anyio.abc.Process`` that ``supervise`` and ``stop_all`` use)."""
+
+    def __init__(self, pid: int) -> None:
+        self.pid = pid
+        self.returncode: int | None = None
+        self._pidfd: int | None = None
+        with contextlib.suppress(OSError, AttributeError):
+            self._pidfd = os.pidfd_open(pid)
+
+    async def wait(self) -> int:
+        if self.returncode is None:
+            if self._pidfd is not None:
+                await _readable(self._pidfd)
+                # readable: it has exited, so this returns at once
+                status = os.waitpid(self.pid, os.WNOHANG)[1]  # noqa: ASYNC222
+            else:  # no pidfd (Linux < 5.3): a thread blocks in waitpid instead
+                status = (await anyio.to_thread.run_sync(os.waitpid, self.pid, 0,
+                                                         abandon_on_cancel=True))[1]
+            self.returncode = os.waitstatus_to_exitcode(status)
+            if self._pidfd is not None:
+                os.close(self._pidfd)
+                self._pidfd = None
+        return self.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.returncode is None:  # unreaped, the pid is still ours even if it exited
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, sig)
+
+    def terminate(self) -> None:
+        self.send_signal(signal.SIGTERM)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
+
+
+async def _readable(fd: int) -> None:
+    loop = asyncio.get_running_loop()
+    fut: asyncio.Future[None] = loop.create_future()
+
+    def ready() -> None:
+        if not fut.done():
+            fut.set_result(None)
+
+    loop.add_reader(fd, ready)
+    try:
+        await fut
+    finally:
+        loop.remove_reader(fd)
+
+
+def fork_eica(words: list[str], argv: list[str]) -> ForkedProcess:
+    """Fork a child that runs ``eica words`` and exits with its status (never returns in
+    the child). Stop signals are blocked across the fork: until the child has put its own
+    handlers in place, a SIGTERM must neither reach the launcher's (whose wake-up pipe the
+    child shares) nor be lost."""
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()  # or the child would write the launcher's buffered text again
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP)
+    try:
+        pid = os.fork()
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        raise
+    if pid == 0:  # the child: whatever happens, it ends here
+        code = 1
+        try:
+            code = _child(words, argv, previous)
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            for stream in (sys.stdout, sys.stderr):
+                with contextlib.suppress(Exception):
+                    stream.flush()
+            os._exit(code)
+    signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+    return ForkedProcess(pid)
+
+
+def _child(words: list[str], argv: list[str], mask: Any) -> int:
+    os.setsid()
+    null = os.open(os.devnull, os.O_RDONLY)
+    os.dup2(null, 0)
+    os.close(null)
+    # The launcher's loop left its wake-up fd and signal handlers behind: the child's own
+    # loop installs its own (eica's runner), signals act as in a fresh interpreter until then.
+    signal.set_wakeup_fd(-1)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGCHLD, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+    _set_title(words, argv)
+    from .cli import main
+
+    # A fresh context: the launcher's task context (anyio's and sniffio's variables) must
+    # not make the child's loop think it runs inside the launcher's.
+    code = contextvars.Context().run(main, words)
+    # What the interpreter's exit would do before joining threads: close zenoh sessions
+    # left open (transport's exit hook) and wait for non-daemon threads.
+    shutdown = getattr(threading, "_shutdown", None)
+    if shutdown is not None:
+        shutdown()
+    return code
+
+
+def _set_title(words: list[str], argv: list[str]) -> None:
+    """``ps`` and ``/proc/PID/cmdline`` show the child's own command (as if exec'd), and
+    its thread name says which group it is."""
+    with contextlib.suppress(ImportError):
+        import setproctitle
+
+        setproctitle.setproctitle(" ".join(argv))
+    group = words[words.index("--group") + 1] if "--group" in words[:-1] else words[0]
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).prctl(_PR_SET_NAME, f"eica {group}"[:15].encode(), 0, 0, 0)
+
+
 async def supervise(child: Child, backoff: Backoff, stopping: anyio.Event,
                     ended: anyio.Event | None = None) -> None:
     attempt = 0
     while not stopping.is_set():
         started = anyio.current_time()
-        # A session of its own: a terminal's Ctrl-C reaches the launcher alone, which stops
-        # each child with one SIGTERM (--die-with-parent covers a launcher killed outright).
-        child.proc = await anyio.open_process(child.argv, stdin=subprocess.DEVNULL,
-                                              stdout=None, stderr=None, start_new_session=True)
+        child.proc = await spawn(child.argv)
         child.starts += 1
         log.info("group started", group=child.group, pid=child.proc.pid, starts=child.starts)
         code = await child.proc.wait()
@@ -141,6 +334,8 @@ async def launch(config: SwarmConfig, config_path: str, backoff: Backoff = Backo
     children = [Child(g, node_argv(config_path, g, extra_argv, node_args(g)))
                 for g in config.groups]
     stopping, ended = anyio.Event(), anyio.Event()
+    if spawn_method() == "fork":
+        preload_node_modules()
     try:
         async with anyio.create_task_group() as tg:
             for c in services:

@@ -4,10 +4,27 @@ A recording is an MCAP file of every message a run published (`eica record`), re
 with :func:`read_entries` (raw) and :func:`decode_entries` (messages); :func:`record`
 and :func:`replay` do from Python what `eica record` and `eica replay` do. The
 modules behind these names are private.
+
+The names load on first use (PEP 562): every node imports this package (the component
+registry knows the replay source), and the MCAP code with numpy cost it ~0.7 s of
+start-up that a node that records nothing never needed (decision 0162).
 """
 
-from ._recording import Entry, Recorder, RecordingError, decode_entries, read_entries
-from ._sessions import Replayed, diff_report, equivalent, identical, record, replay
+from __future__ import annotations
+
+import importlib as _importlib
+import typing as _typing
+
+if _typing.TYPE_CHECKING:
+    from ._recording import Entry, Recorder, RecordingError, decode_entries, read_entries
+    from ._sessions import Replayed, diff_report, equivalent, identical, record, replay
+
+_WHERE = {
+    "Entry": "_recording", "Recorder": "_recording", "RecordingError": "_recording",
+    "decode_entries": "_recording", "read_entries": "_recording",
+    "Replayed": "_sessions", "diff_report": "_sessions", "equivalent": "_sessions",
+    "identical": "_sessions", "record": "_sessions", "replay": "_sessions",
+}
 
 __all__ = [
     "Entry",
@@ -22,3 +39,16 @@ __all__ = [
     "record",
     "replay",
 ]
+
+
+def __getattr__(name: str) -> _typing.Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,0 +1,101 @@
+"""``eica launch`` forks its children (decision 0162): zenoh survives that fork, a forked
+child shows its own command line and stops with its launcher; ``exec`` is still there."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import psutil
+import pytest
+from deploy_helpers import PATIENCE_S, Procs, distributed_config, eica, group_pids, wait_until
+from zenoh_helpers import child_env, free_port
+
+pytestmark = pytest.mark.zenoh
+
+# What the launcher has done when it forks: imported the node's modules (zenoh among them)
+# and built zenoh configs while checking the config, but opened no session. The child then
+# opens one and must get its own samples; so must the parent, after the fork.
+_FORK_SCRIPT = textwrap.dedent("""
+    import os, sys, threading
+    import zenoh
+    from eica_async._cli.launch import preload_node_modules
+    from transports.zenoh.settings import ZenohSettings
+
+    def round_trip(port):
+        settings = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",))
+        session = zenoh.open(settings.to_zenoh_config())
+        got = threading.Event()
+        sub = session.declare_subscriber("fork/check", lambda sample: got.set())
+        ok = False
+        for _ in range(50):
+            session.put("fork/check", b"x")
+            if got.wait(0.2):
+                ok = True
+                break
+        sub.undeclare()
+        session.close()
+        return ok
+
+    ZenohSettings(listen=("tcp/127.0.0.1:0",)).to_zenoh_config()
+    preload_node_modules()
+    threads = len(os.listdir("/proc/self/task"))
+    if threads != 1:
+        sys.exit(f"{threads} threads before the fork: they would not survive it")
+    pid = os.fork()
+    if pid == 0:
+        os._exit(0 if round_trip(int(sys.argv[1])) else 3)
+    status = os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+    if status != 0:
+        sys.exit(f"the forked child's session failed: exit {status}")
+    sys.exit(0 if round_trip(int(sys.argv[2])) else 4)
+""")
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the launcher forks on Linux only")
+def test_zenoh_works_in_a_child_forked_after_the_launchers_imports(tmp_path: Path) -> None:
+    script = tmp_path / "fork_check.py"
+    script.write_text(_FORK_SCRIPT, encoding="utf-8")
+    done = subprocess.run([sys.executable, str(script), str(free_port()), str(free_port())],
+                          env=child_env(), capture_output=True, text=True, timeout=PATIENCE_S)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the launcher forks on Linux only")
+def test_launched_groups_are_forks_that_show_their_own_command(procs: Procs,
+                                                               tmp_path: Path) -> None:
+    config, _ = distributed_config(tmp_path)
+    launch = procs.start(eica("launch", str(config), "--router"), tmp_path / "launch.log")
+    # group_pids reads each child's command line: a fork shows the `eica node` it runs
+    pids = wait_until(lambda: (p := group_pids(launch.pid)) and len(p) == 3 and p,
+                      2 * PATIENCE_S, "three group processes")
+    for group, pid in pids.items():
+        proc = psutil.Process(pid)
+        assert proc.ppid() == launch.pid
+        assert proc.name() == f"eica {group}"[:15], "not forked: an exec'd python is 'python'"
+        assert os.getsid(pid) == pid, "a session of its own (Ctrl-C reaches the launcher only)"
+    launch.proc.send_signal(signal.SIGTERM)
+    assert launch.proc.wait(PATIENCE_S) == 0, launch.text()[-2000:]
+    assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != "zombie"
+                   for p in pids.values())
+    assert "Traceback" not in launch.text(), launch.text()[-3000:]
+
+
+@pytest.mark.timeout(300)
+def test_exec_spawn_runs_and_a_wrong_method_is_one_line(tmp_path: Path) -> None:
+    cfg, _ = distributed_config(tmp_path)
+    env = child_env()
+    env["EICA_LAUNCH_SPAWN"] = "exec"
+    done = subprocess.run(eica("launch", str(cfg), "--router", "--duration", "2"), env=env,
+                          capture_output=True, text=True, timeout=200)
+    assert done.returncode == 0, done.stderr[-2000:]
+    env["EICA_LAUNCH_SPAWN"] = "spoon"
+    bad = subprocess.run(eica("launch", str(cfg), "--duration", "2"), env=env,
+                         capture_output=True, text=True, timeout=200)
+    assert bad.returncode == 2
+    assert "EICA_LAUNCH_SPAWN='spoon': expected 'fork' or 'exec'" in bad.stderr
+    assert "Traceback" not in bad.stderr
