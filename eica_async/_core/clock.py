@@ -44,7 +44,7 @@ class RealClock(Clock):
     """
 
     def __init__(self, origin: float | None = None) -> None:
-        wall0, self._mono0 = time.time(), time.monotonic()
+        wall0, self._mono0 = wall_and_monotonic()
         self._start = 0.0 if origin is None else wall0 - origin
 
     def now(self) -> float:
@@ -54,6 +54,24 @@ class RealClock(Clock):
         delay = deadline - self.now()
         if delay > 0:
             await anyio.sleep(delay)
+
+
+def wall_and_monotonic(tries: int = 5) -> tuple[float, float]:
+    """The wall clock and the monotonic clock read at (nearly) the same instant.
+
+    Read one after the other, a process preempted between the two reads (a loaded
+    machine: milliseconds) would carry that gap as an offset against every other node of
+    its launch for its whole run; the wall reading bracketed by the tightest pair of
+    monotonic ones, over a few tries, is off by well under a microsecond."""
+    best: tuple[float, float, float] | None = None
+    for _ in range(tries):
+        before = time.monotonic()
+        wall = time.time()
+        after = time.monotonic()
+        if best is None or after - before < best[0]:
+            best = (after - before, wall, (before + after) / 2)
+    assert best is not None
+    return best[1], best[2]
 
 
 class VirtualClock(Clock):
