@@ -141,7 +141,11 @@ async def spawn(argv: list[str]) -> anyio.abc.Process | ForkedProcess:
     """
     eica_prefix = [sys.executable, "-m", "eica_async"]
     if argv[:3] == eica_prefix and spawn_method() == "fork":
-        return fork_eica(argv[3:], argv)
+        if threading.active_count() == 1:
+            return fork_eica(argv[3:], argv)
+        # A thread (a component's, started at import) would be missing in the child.
+        log.info("the launcher runs threads: starting a new interpreter instead of forking",
+                 threads=[t.name for t in threading.enumerate()])
     # A session of its own: a terminal's Ctrl-C reaches the launcher alone, which stops
     # each child with one SIGTERM (--die-with-parent covers a launcher killed outright).
     return await anyio.open_process(argv, stdin=subprocess.DEVNULL, stdout=None, stderr=None,

@@ -99,3 +99,38 @@ def test_exec_spawn_runs_and_a_wrong_method_is_one_line(tmp_path: Path) -> None:
     assert bad.returncode == 2
     assert "EICA_LAUNCH_SPAWN='spoon': expected 'fork' or 'exec'" in bad.stderr
     assert "Traceback" not in bad.stderr
+
+
+def _spawn_and_wait(argv: list[str]) -> tuple[type, int]:
+    import anyio
+
+    from eica_async._cli.launch import spawn
+
+    async def main() -> tuple[type, int]:
+        proc = await spawn(argv)
+        return type(proc), await proc.wait()
+
+    return anyio.run(main)
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the launcher forks on Linux only")
+def test_a_forked_child_runs_the_command_and_reports_its_status(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from eica_async._cli import launch
+
+    monkeypatch.delenv("EICA_LAUNCH_SPAWN", raising=False)
+    monkeypatch.setattr(launch.threading, "active_count", lambda: 1)
+    kind, code = _spawn_and_wait([sys.executable, "-m", "eica_async", "--help"])
+    assert (kind, code) == (launch.ForkedProcess, 0)
+    kind, code = _spawn_and_wait([sys.executable, "-m", "eica_async", "no-such-command"])
+    assert (kind, code) == (launch.ForkedProcess, 2)  # argparse's usage error, as exec'd
+
+
+def test_a_launcher_running_threads_starts_a_new_interpreter(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from eica_async._cli import launch
+
+    monkeypatch.setattr(launch.threading, "active_count", lambda: 2)
+    kind, code = _spawn_and_wait([sys.executable, "-m", "eica_async", "--help"])
+    assert kind is not launch.ForkedProcess
+    assert code == 0
