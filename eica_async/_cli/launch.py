@@ -93,11 +93,10 @@ def router_argv(config_path: str, listen: Sequence[str], extra: Sequence[str] = 
 SPAWN_ENV = "EICA_LAUNCH_SPAWN"
 _STOP = {signal.SIGINT, signal.SIGTERM}
 _PR_SET_NAME = 15
-#: what a node imports before its actors run, imported once here before the first fork so
-#: that every child has it already (shared pages, no second import per child)
+#: what every node imports before its actors run (its transport and the commands of the
+#: services are found through their entry points: ``preload``)
 NODE_MODULES = ("eica_async._core.swarm", "eica_async._core.node", "eica_async._core.clock",
-                "eica_async.record._follow", "transports.zenoh.transport",
-                "transports.zenoh.router", "transports.zenoh.cli")
+                "eica_async._core.codec", "eica_async.record._follow")
 
 
 def spawn_method() -> str:
@@ -120,12 +119,24 @@ def spawn_method() -> str:
     return "exec"
 
 
-def preload_node_modules() -> None:
-    """Import what a node needs, once, before forking (a missing one is left to the child,
-    which reports it as an exec'd child would)."""
-    for name in NODE_MODULES:
-        with contextlib.suppress(ImportError):
+def preload(config: SwarmConfig, children: Sequence[Child]) -> None:
+    """Import what the children will run, once, before forking them: a node's modules,
+    the config's transport and the application commands (``eica router``) the children
+    run. One that fails to import is left to the child, which reports it as an exec'd
+    child would."""
+    from .._core import plugins
+    from .cli import _command_of
+
+    with contextlib.suppress(Exception):
+        for name in NODE_MODULES:
             importlib.import_module(name)
+        for ep in plugins.of("eica.transports"):
+            if ep.name == config.transport.kind:
+                ep.load()
+        commands = {_command_of(c.argv[3:]) for c in children}
+        for ep in plugins.of("eica.commands"):
+            if ep.name in commands:
+                ep.load()
     # What is loaded now lives as long as each child: out of every collector's walk
     # (and its pages stay shared: a collection writes to the objects it visits).
     gc.freeze()
@@ -339,7 +350,7 @@ async def launch(config: SwarmConfig, config_path: str, backoff: Backoff = Backo
                 for g in config.groups]
     stopping, ended = anyio.Event(), anyio.Event()
     if spawn_method() == "fork":
-        preload_node_modules()
+        preload(config, [*services, *children])
     try:
         async with anyio.create_task_group() as tg:
             for c in services:

@@ -17,13 +17,15 @@ from zenoh_helpers import child_env, free_port
 
 pytestmark = pytest.mark.zenoh
 
-# What the launcher has done when it forks: imported the node's modules (zenoh among them)
-# and built zenoh configs while checking the config, but opened no session. The child then
-# opens one and must get its own samples; so must the parent, after the fork.
+# What the launcher has done when it forks: checked the config (zenoh configs built),
+# imported the node's modules, its transport and the router command, opened no session.
+# The child then opens one and must get its own samples; so must the parent, after the fork.
 _FORK_SCRIPT = textwrap.dedent("""
     import os, sys, threading
     import zenoh
-    from eica_async._cli.launch import preload_node_modules
+    from eica_async import load_config
+    from eica_async._cli.launch import Child, preload, router_argv
+    from eica_async._core.registry import ComponentRegistry
     from transports.zenoh.settings import ZenohSettings
 
     def round_trip(port):
@@ -41,8 +43,9 @@ _FORK_SCRIPT = textwrap.dedent("""
         session.close()
         return ok
 
-    ZenohSettings(listen=("tcp/127.0.0.1:0",)).to_zenoh_config()
-    preload_node_modules()
+    config = load_config(sys.argv[3], ComponentRegistry.with_plugins())
+    preload(config, [Child("router", router_argv(sys.argv[3], ["tcp/127.0.0.1:7447"]))])
+    assert "transports.zenoh.transport" in sys.modules and "transports.zenoh.cli" in sys.modules
     threads = len(os.listdir("/proc/self/task"))
     if threads != 1:
         sys.exit(f"{threads} threads before the fork: they would not survive it")
@@ -60,7 +63,9 @@ _FORK_SCRIPT = textwrap.dedent("""
 def test_zenoh_works_in_a_child_forked_after_the_launchers_imports(tmp_path: Path) -> None:
     script = tmp_path / "fork_check.py"
     script.write_text(_FORK_SCRIPT, encoding="utf-8")
-    done = subprocess.run([sys.executable, str(script), str(free_port()), str(free_port())],
+    config, _ = distributed_config(tmp_path)
+    done = subprocess.run([sys.executable, str(script), str(free_port()), str(free_port()),
+                           str(config)],
                           env=child_env(), capture_output=True, text=True, timeout=PATIENCE_S)
     assert done.returncode == 0, done.stderr[-2000:]
 
