@@ -179,7 +179,9 @@ class ForkedProcess:
             if self._pidfd is not None:
                 await _readable(self._pidfd)
                 # readable: it has exited, so this returns at once
-                status = os.waitpid(self.pid, os.WNOHANG)[1]  # noqa: ASYNC222
+                pid, status = os.waitpid(self.pid, os.WNOHANG)  # noqa: ASYNC222
+                if pid == 0:  # not reapable yet after all (never seen): block for it
+                    status = os.waitpid(self.pid, 0)[1]  # noqa: ASYNC222
             else:  # no pidfd (Linux < 5.3): a thread blocks in waitpid instead
                 status = (await anyio.to_thread.run_sync(os.waitpid, self.pid, 0,
                                                          abandon_on_cancel=True))[1]

@@ -81,8 +81,10 @@ def test_launched_groups_are_forks_that_show_their_own_command(procs: Procs,
     for group, pid in pids.items():
         proc = psutil.Process(pid)
         assert proc.ppid() == launch.pid
-        assert proc.name() == f"eica {group}"[:15], "not forked: an exec'd python is 'python'"
         assert os.getsid(pid) == pid, "a session of its own (Ctrl-C reaches the launcher only)"
+        # named right after its command line: an exec'd python would stay 'python'
+        wait_until(lambda: proc.name() == f"eica {group}"[:15], PATIENCE_S,  # noqa: B023
+                   f"{group}'s process name")
     launch.proc.send_signal(signal.SIGTERM)
     assert launch.proc.wait(PATIENCE_S) == 0, launch.text()[-2000:]
     assert not any(psutil.pid_exists(p) and psutil.Process(p).status() != "zombie"
