@@ -254,6 +254,7 @@ class ZenohTransport(Transport):
         if self._session is not None:
             return
         self._handoff.bind(asyncio.get_running_loop())
+        runtime_defaults()
         config = self.settings.to_zenoh_config()
         log.info("zenoh session opening", mode=self.settings.mode,
                  connect=list(self.settings.connect))
@@ -514,6 +515,17 @@ class ZenohTransport(Transport):
 
 #: how long a stopping node waits for its session to close before it goes on without
 CLOSE_S = 5.0
+
+#: zenoh's thread pools for a node (``ZENOH_RUNTIME``, read once per process when the
+#: first session opens): one receiving worker instead of zenoh's two. Two workers hand
+#: each sample's work between them; with one, a 500 Hz receiver used ~18% less CPU per
+#: message (decision 0162). A ``ZENOH_RUNTIME`` in the environment is kept as it is.
+ZENOH_RUNTIME_DEFAULT = "(rx: (worker_threads: 1))"
+
+
+def runtime_defaults() -> None:
+    """Set eica's ``ZENOH_RUNTIME`` unless the user has set one (before zenoh reads it)."""
+    os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)
 
 
 def _close_abandoned(session: Any) -> None:
