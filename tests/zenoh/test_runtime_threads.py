@@ -59,3 +59,29 @@ def test_a_node_receives_on_one_zenoh_worker_unless_told_otherwise() -> None:
     assert _rx_workers(env) == (1, "(rx: (worker_threads: 1))")
     env["ZENOH_RUNTIME"] = "(rx: (worker_threads: 3))"
     assert _rx_workers(env) == (3, "(rx: (worker_threads: 3))")
+
+
+def test_a_malformed_zenoh_runtime_is_one_transport_error_not_a_hang() -> None:
+    # zenoh panics on it (a BaseException from zenoh-python); the session opens in a thread
+    # of its own, which must hand that back rather than leave the node waiting for ever.
+    script = textwrap.dedent("""
+        import anyio
+        from eica_async import Codec, TransportError
+        from transports.zenoh.settings import ZenohSettings
+        from transports.zenoh.transport import ZenohTransport
+
+        async def main():
+            try:
+                await ZenohTransport(ZenohSettings(), Codec()).start()
+            except TransportError as exc:
+                print("refused:", exc)
+
+        anyio.run(main)
+    """)
+    env = child_env()
+    env["ZENOH_RUNTIME"] = "(rx: "
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, timeout=PATIENCE_S)
+    last = done.stdout.strip().splitlines()[-1]
+    assert last.startswith("refused: zenoh failed to open a session"), done.stderr[-2000:]
+    assert "is ZENOH_RUNTIME='(rx: ' right?" in last

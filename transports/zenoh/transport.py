@@ -265,6 +265,13 @@ class ZenohTransport(Transport):
                                                    _close_abandoned)
         except zenoh.ZError as exc:
             raise TransportError(f"cannot open zenoh session: {exc}") from exc
+        except BaseException as exc:
+            if type(exc).__name__ != "PanicException":  # cancelled, interrupted: as it is
+                raise
+            # zenoh-python turns a Rust panic into a BaseException: one line instead
+            runtime = os.environ.get("ZENOH_RUNTIME")
+            hint = f" (is ZENOH_RUNTIME={runtime!r} right?)" if runtime is not None else ""
+            raise TransportError(f"zenoh failed to open a session: {exc}{hint}") from exc
         _close_at_exit(weakref.ref(self))
         self._tracker = self._declare_watch(self.settings.presence_keyexpr, self._on_presence)
         log.info("zenoh session open", zid=str(self._session.zid()), mode=self.settings.mode,
@@ -557,7 +564,7 @@ async def in_daemon_thread(fn: Callable[[], Any],
     def work() -> None:
         try:
             out = fn()
-        except Exception as exc:
+        except BaseException as exc:  # a Rust panic too: the caller must not wait for ever
             ok, value = False, exc
         else:
             ok, value = True, out
