@@ -249,6 +249,7 @@ class ZenohTransport(ZenohKind):
         if self._session is not None:
             return
         self._handoff.bind(asyncio.get_running_loop())
+        runtime_defaults()
         config = self.settings.to_zenoh_config()
         log.info("zenoh session opening", mode=self.settings.mode,
                  connect=list(self.settings.connect))
@@ -259,6 +260,13 @@ class ZenohTransport(ZenohKind):
                                                    _close_abandoned)
         except zenoh.ZError as exc:
             raise TransportError(f"cannot open zenoh session: {exc}") from exc
+        except BaseException as exc:
+            if type(exc).__name__ != "PanicException":  # cancelled, interrupted: as it is
+                raise
+            # zenoh-python turns a Rust panic into a BaseException: one line instead
+            runtime = os.environ.get("ZENOH_RUNTIME")
+            hint = f" (is ZENOH_RUNTIME={runtime!r} right?)" if runtime is not None else ""
+            raise TransportError(f"zenoh failed to open a session: {exc}{hint}") from exc
         _close_at_exit(weakref.ref(self))
         self._tracker = self._declare_watch(self.settings.presence_keyexpr, self._on_presence)
         log.info("zenoh session open", zid=str(self._session.zid()), mode=self.settings.mode,
@@ -510,6 +518,17 @@ class ZenohTransport(ZenohKind):
 #: how long a stopping node waits for its session to close before it goes on without
 CLOSE_S = 5.0
 
+#: zenoh's thread pools for a node (``ZENOH_RUNTIME``, read once per process when the
+#: first session opens): one receiving worker instead of zenoh's two. Two workers hand
+#: each sample's work between them; with one, a 500 Hz receiver used ~18% less CPU per
+#: message (decision 0162). A ``ZENOH_RUNTIME`` in the environment is kept as it is.
+ZENOH_RUNTIME_DEFAULT = "(rx: (worker_threads: 1))"
+
+
+def runtime_defaults() -> None:
+    """Set eica's ``ZENOH_RUNTIME`` unless the user has set one (before zenoh reads it)."""
+    os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)
+
 
 def _close_abandoned(session: Any) -> None:
     with contextlib.suppress(Exception):
@@ -540,7 +559,7 @@ async def in_daemon_thread(fn: Callable[[], Any],
     def work() -> None:
         try:
             out = fn()
-        except Exception as exc:
+        except BaseException as exc:  # a Rust panic too: the caller must not wait for ever
             ok, value = False, exc
         else:
             ok, value = True, out
