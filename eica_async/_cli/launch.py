@@ -37,6 +37,7 @@ import structlog
 
 from .._core.config import SwarmConfig
 from .._core.errors import EicaError
+from .._core.transport import transport_class
 
 log = structlog.get_logger("eica.launch")
 #: eica's exit status for a user's mistake (a bad config, an endpoint already in use)
@@ -129,9 +130,7 @@ def preload(config: SwarmConfig, children: Sequence[Child]) -> None:
     with contextlib.suppress(Exception):
         for name in NODE_MODULES:
             importlib.import_module(name)
-        for ep in plugins.of("eica.transports"):
-            if ep.name == config.transport.kind:
-                ep.load()
+        transport_class(config.transport.resolved_kind)  # imports the transport's modules
         commands = {_command_of(c.argv[3:]) for c in children}
         for ep in plugins.of("eica.commands"):
             if ep.name in commands:

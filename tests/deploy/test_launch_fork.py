@@ -44,7 +44,9 @@ _FORK_SCRIPT = textwrap.dedent("""
         return ok
 
     config = load_config(sys.argv[3], ComponentRegistry.with_plugins())
-    preload(config, [Child("router", router_argv(sys.argv[3], ["tcp/127.0.0.1:7447"]))])
+    words, _ = config.transport.cls.router_command(config.transport.chosen, sys.argv[3],
+                                                   ["tcp/127.0.0.1:7447"])
+    preload(config, [Child("router", router_argv(words))])
     assert "transports.zenoh.transport" in sys.modules and "transports.zenoh.cli" in sys.modules
     threads = len(os.listdir("/proc/self/task"))
     if threads != 1:
