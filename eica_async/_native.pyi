@@ -51,12 +51,8 @@ class PacketParser:
     def flush(self) -> list[tuple[int, int, bytes, int] | tuple[str, str, int | None]]: ...
     @property
     def pending(self) -> int: ...
-    @property
-    def garbage_bytes(self) -> int: ...
-    @property
-    def crc_errors(self) -> int: ...
-    @property
-    def framing_errors(self) -> int: ...
+    def counts(self) -> tuple[int, int, int]:
+        """(garbage bytes, CRC errors, framing errors) since the start."""
 
 class ServoBus:
     """Simulated X-series servos on one bus. ``specs``: per servo (id, model number, lag
@@ -68,13 +64,10 @@ class ServoBus:
     def __len__(self) -> int: ...
     def ids(self) -> list[int]: ...
     @property
-    def steps(self) -> int: ...
-    @property
-    def next_step_t(self) -> float: ...
-    @property
-    def packets_in(self) -> int: ...
-    @property
-    def bad_packets_in(self) -> int: ...
+    def next_step_t(self) -> float:
+        """When the next bus step is due, s."""
+    def counts(self) -> tuple[int, int, int]:
+        """(bus steps run, packets received, of them bad) since the start."""
     @property
     def any_hw_error(self) -> bool: ...
     def advance_to(self, t: float, /) -> None:
@@ -138,7 +131,7 @@ class SimLink:
         """Drop what is waiting; how many bytes."""
 
 class CycleReport:
-    """One bus cycle's outcome. Arrays (n,), this report's own, last known values."""
+    """One bus cycle's outcome. Arrays (n,), last known values, a new copy on each access."""
 
     @property
     def t_start(self) -> float: ...
@@ -162,6 +155,37 @@ class CycleReport:
     @property
     def events(self) -> tuple[Any, ...]:
         """The faults detected since the previous report (``make_event``'s records)."""
+
+class ServoState:
+    """One executer cycle's measured state (``hal.ServoState``); built positionally."""
+
+    def __new__(cls, t: float, names: tuple[str, ...], positions: npt.NDArray[np.float64],
+                velocities: npt.NDArray[np.float64], fresh: npt.NDArray[np.bool_],
+                hardware_error: npt.NDArray[np.int64], torque_on: bool,
+                events: tuple[Any, ...]) -> Self: ...
+    @property
+    def t(self) -> float:
+        """When the state read ended, s."""
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The joints, in servo order."""
+    @property
+    def positions(self) -> npt.NDArray[np.float64]:
+        """(n,) rad, last known."""
+    @property
+    def velocities(self) -> npt.NDArray[np.float64]:
+        """(n,) rad/s, last known."""
+    @property
+    def fresh(self) -> npt.NDArray[np.bool_]:
+        """(n,) read this cycle."""
+    @property
+    def hardware_error(self) -> npt.NDArray[np.int64]:
+        """(n,) latched Hardware Error Status (0: none), read-only."""
+    @property
+    def torque_on(self) -> bool: ...
+    @property
+    def events(self) -> tuple[Any, ...]:
+        """Faults detected this cycle (``master.LineEvent``)."""
 
 class BusMaster:
     """The bus master for servos ``ids`` on ``link`` (a ``SimLink``: all native; else any
@@ -202,6 +226,44 @@ class BusMaster:
     def sync_read(self, address: int, length: int, ids: Sequence[int], now: float, /
                   ) -> dict[int, bytes]:
         """Data of each servo that answered validly (the others become events)."""
+    def set_joints(self, names: tuple[str, ...], zero_raw: Sequence[int],
+                   direction: Sequence[int], raw_lo: Sequence[int], raw_hi: Sequence[int],
+                   rad_per_count: float, rad_s_per_unit: float, /) -> None:
+        """The servos' joints, same order: names, zero offset (counts), direction (1 or -1),
+        raw position limits (counts); rad per position count, rad/s per velocity unit.
+        Needed by the joint-unit methods below (a ``ValueError`` before); torque counts as
+        off until switched."""
+    def to_raw(self, q: Sequence[float], /) -> tuple[npt.NDArray[np.int32],
+                                                    npt.NDArray[np.bool_]]:
+        """((n,) goals in counts, rounded half to even and clamped into each joint's raw
+        limits; (n,) finite) for angles ``q`` (n,) rad; a non-finite angle's count is 0."""
+    def write_positions(self, q: Sequence[float], mask: npt.ArrayLike | None, now: float, /
+                        ) -> None:
+        """Sync write the goals of angles ``q`` (n,) rad where ``mask`` (n,) bool, finite
+        and not blocked, from ``now`` s; non-finite angles are counted (``refused_goals``)."""
+    def torque_all(self, on: bool, now: float, /) -> None:
+        """Torque on (each servo not blocked) or off (all), one sync write, from ``now`` s."""
+    def apply(self, now: float, q: Sequence[float], mask: npt.ArrayLike | None,
+              torque_on: bool, /) -> None:
+        """The governor's output from ``now`` s: ``torque_on`` False switches torque off
+        (once), nothing written; else ``write_positions(q, mask)``, then torque on if off."""
+    def read_joints(self, now: float, /) -> ServoState:
+        """Sync read every servo from ``now`` s: the state in joint units."""
+    def step(self, now: float, q: Sequence[float], mask: npt.ArrayLike | None,
+             torque_on: bool, /) -> ServoState:
+        """The executer backend's step in one call: ``apply`` then ``read_joints``."""
+    @property
+    def torque_on(self) -> bool:
+        """As last switched (``torque_all``, ``apply``, ``step``)."""
+    @property
+    def cycles(self) -> int:
+        """State reads in joint units (``read_joints``, ``step``)."""
+    @property
+    def overruns(self) -> int:
+        """Of ``cycles``, those whose traffic took longer than one bus cycle."""
+    @property
+    def refused_goals(self) -> int:
+        """Goal angles refused because they were not finite."""
     def hardware_errors(self) -> npt.NDArray[np.int64]:
         """(n,) latched Hardware Error Status (-1: alert seen, bits unreadable); read-only,
         the same array until it changes."""

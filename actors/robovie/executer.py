@@ -119,10 +119,8 @@ class RobovieExecuter(Executer):
             self._last_stamp[channel] = cmd.stamp
             self._command(now, cmd)
         targets = self.governor.step(now, measured=self.state)
-        self.backend.apply(targets, now)
-        self.state = self.backend.read_state(now)
-        # ``_value_`` is ``.value`` without the enum descriptor's (and hash's) Python calls
-        self._publish(now, targets.mode._value_)
+        self.state = self.backend.step(targets, now)  # goals written, state read: one call
+        self._publish(now, targets.mode.value)
 
     def _command(self, now: float, cmd: ChannelCommand) -> None:
         c = cmd.command

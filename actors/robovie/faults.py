@@ -64,6 +64,25 @@ class FaultConfig:
         return cls(corrupt_bits=bits, **probs)
 
 
+class Injects:
+    """A part of the simulated line that injects faults: ``faults`` may be replaced at any
+    time, and the part then arms what the new config needs (``_arm``)."""
+
+    _faults: FaultConfig
+
+    @property
+    def faults(self) -> FaultConfig:
+        return self._faults
+
+    @faults.setter
+    def faults(self, faults: FaultConfig) -> None:
+        self._faults = faults
+        self._arm(faults)
+
+    def _arm(self, faults: FaultConfig) -> None:
+        """Install or remove the per-packet hooks ``faults`` needs."""
+
+
 @dataclass(frozen=True, slots=True)
 class InjectedFault:
     t: float

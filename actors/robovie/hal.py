@@ -5,8 +5,10 @@
 servo, health. ``SimulatedServoBackend`` implements it as
 ``LineMaster`` → ``SerialLink`` (virtual time, fault injection) → ``SimulatedServoLine``
 (Protocol 2.0 servos). Goals only come in as ``safety.Targets`` (the governor's
-output), and are clamped once more to each servo's raw limits here; the servos
-clamp to their own Min/Max Position Limit registers as a third line.
+output); the native master converts them to counts, clamped once more to each servo's
+raw limits (a non-finite angle is refused and counted, never sent), and the servos
+clamp to their own Min/Max Position Limit registers as a third line. The executer's
+step (``ExecuterBackend.step``: the goals written, the state read) is one native call.
 
 WHERE A REAL SERIAL BACKEND GOES (not provided; nothing here pretends to be one):
 the same ``LineMaster`` runs unchanged over a real port. What is needed is a class
@@ -28,15 +30,15 @@ import dataclasses
 import enum
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
 from eica_async import EicaError
+from eica_async import native as _native
 
 from .faults import Dice, FaultConfig, FaultLog
 from .link import LinkStats, SerialLink
-from .master import LineEvent, LineMaster, ServoHealth
+from .master import LineMaster, ServoHealth
 from .model import RAD_PER_COUNT, RAD_S_PER_VELOCITY_UNIT, RobovieModel
 from .safety import Targets
 from .servo import Addr, ServoBank, servo_params
@@ -52,18 +54,11 @@ class StopMode(enum.Enum):
     TORQUE_OFF = "torque_off"
 
 
-class ServoState(NamedTuple):
-    """One cycle's measured state (an immutable record built every cycle: a NamedTuple is
-    cheaper to build than a frozen dataclass)."""
-
-    t: float
-    names: tuple[str, ...]
-    positions: np.ndarray  # (n,) rad, last known
-    velocities: np.ndarray  # (n,) rad/s, last known
-    fresh: np.ndarray  # (n,) bool: read this cycle
-    hardware_error: np.ndarray  # (n,) int, read-only: latched Hardware Error Status (0: none)
-    torque_on: bool
-    events: tuple[LineEvent, ...]  # faults detected this cycle
+#: One cycle's measured state, a native record: ``t`` s, ``names``, (n,) ``positions`` rad
+#: and ``velocities`` rad/s (last known), (n,) bool ``fresh`` (read this cycle), (n,) int
+#: read-only ``hardware_error`` (latched Hardware Error Status, 0: none), ``torque_on`` and
+#: ``events`` (the ``LineEvent``s detected this cycle). Built positionally in that order.
+ServoState = _native.ServoState
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +67,7 @@ class BackendHealth:
     cycles: int
     overruns: int  # cycles whose line traffic took longer than the line cycle
     link: LinkStats
+    refused_goals: int = 0  # goal angles that were not finite (never sent)
 
 
 class ExecuterBackend(ABC):
@@ -88,6 +84,11 @@ class ExecuterBackend(ABC):
     @abstractmethod
     def read_state(self, now: float) -> ServoState:
         """Read positions, velocities and errors; faults found are in ``events``."""
+
+    def step(self, targets: Targets, now: float) -> ServoState:
+        """One executer cycle: ``apply`` then ``read_state`` (a backend may do both at once)."""
+        self.apply(targets, now)
+        return self.read_state(now)
 
     @abstractmethod
     def safe_stop(self, now: float, mode: StopMode) -> None:
@@ -123,27 +124,11 @@ class SimulatedServoBackend(ExecuterBackend):
         self.link = SerialLink(self.line, model.servo_line.baud, faults, dice, self.fault_log)
         self.master = LineMaster(self.link, model.servo_ids, model.servo_line.cycle_s,
                                 model.servo_line.timeout_margin_s, model.servo_line.return_delay_s)
-        self._zero = np.array([j.zero_raw for j in model.joints], dtype=float)
-        self._dir = np.array([j.direction for j in model.joints], dtype=float)
-        self._dir_rad = self._dir * RAD_PER_COUNT
-        self._vel_scale = RAD_S_PER_VELOCITY_UNIT * self._dir
         lims = np.array([j.raw_limits for j in model.joints])
-        self._raw_lo, self._raw_hi = lims[:, 0], lims[:, 1]
-        self._torque = False
-        self._cycles = 0
-        self._overruns = 0
+        self.master.set_joints(model.names, [j.zero_raw for j in model.joints],
+                               [j.direction for j in model.joints], lims[:, 0].tolist(),
+                               lims[:, 1].tolist(), RAD_PER_COUNT, RAD_S_PER_VELOCITY_UNIT)
         self._last: ServoState | None = None
-
-    # -- conversions ----------------------------------------------------------------------------
-
-    def to_raw(self, positions: np.ndarray) -> np.ndarray:
-        raw = np.rint(self._zero + self._dir * (np.asarray(positions) / RAD_PER_COUNT))
-        out: np.ndarray = np.minimum(np.maximum(raw, self._raw_lo), self._raw_hi).astype(np.int32)
-        return out
-
-    def from_raw(self, raw: np.ndarray) -> np.ndarray:
-        out: np.ndarray = (raw - self._zero) * self._dir_rad
-        return out
 
     # -- the seam ------------------------------------------------------------------------------
 
@@ -155,51 +140,38 @@ class SimulatedServoBackend(ExecuterBackend):
                     f"servo {sid} is model {found}, config says {joint.model_number}")
         state = self.read_state(self.master.t)
         # Goal := present before torque on, so switching torque on does not move anything.
-        self.master.write_goals(self.to_raw(state.positions), None, self.master.t)
-        self._torque_all(True, self.master.t)
+        self.master.write_positions(state.positions.tolist(), None, self.master.t)
+        self.master.torque_all(True, self.master.t)
         return state
 
     def apply(self, targets: Targets, now: float) -> None:
-        if not targets.torque_on:
-            if self._torque:
-                self._torque_all(False, now)
-            return
-        self.master.write_goals(self.to_raw(np.asarray(targets.q)), targets.write_mask, now)
-        if not self._torque:
-            self._torque_all(True, self.master.t)
+        self.master.apply(now, targets.q, targets.write_mask, targets.torque_on)
 
     def read_state(self, now: float) -> ServoState:
-        rep = self.master.read_state(now)
-        self._cycles += 1
-        self._overruns += rep.overrun
-        state = ServoState(rep.t_end, self.names, self.from_raw(rep.present_raw),
-                           rep.velocity_raw * self._vel_scale, rep.fresh,
-                           self.master.hardware_errors(), self._torque, rep.events)
-        self._last = state
+        self._last = state = self.master.read_joints(now)
+        return state
+
+    def step(self, targets: Targets, now: float) -> ServoState:
+        self._last = state = self.master.step(now, targets.q, targets.write_mask,
+                                              targets.torque_on)
         return state
 
     def safe_stop(self, now: float, mode: StopMode) -> None:
         if mode is StopMode.TORQUE_OFF:
-            self._torque_all(False, now)
+            self.master.torque_all(False, now)
             return
-        present = self._last.positions if self._last is not None else None
-        if present is not None:
-            self.master.write_goals(self.to_raw(present), None, now)
+        if self._last is not None:
+            self.master.write_positions(self._last.positions.tolist(), None, now)
 
     def reboot(self, joint: str, now: float) -> bool:
         sid = self.model.joint(joint).servo_id
         if not self.master.reboot(sid, now):
             return False
         # After a reboot the servo's goal equals its present position: torque on is no motion.
-        return not self._torque or self.master.write(sid, int(Addr.TORQUE_ENABLE), b"\x01",
-                                                     self.master.t)
+        return not self.master.torque_on or self.master.write(
+            sid, int(Addr.TORQUE_ENABLE), b"\x01", self.master.t)
 
     def health(self) -> BackendHealth:
-        return BackendHealth(self.master.health(), self._cycles, self._overruns,
-                             dataclasses.replace(self.link.stats))
-
-    def _torque_all(self, on: bool, now: float) -> None:
-        ids = [s for s, b in zip(self.model.servo_ids, self.master.blocked, strict=True)
-               if not (on and b)]
-        self.master.sync_write(int(Addr.TORQUE_ENABLE), 1, [(s, bytes((on,))) for s in ids], now)
-        self._torque = on
+        m = self.master
+        return BackendHealth(m.health(), m.cycles, m.overruns,
+                             dataclasses.replace(self.link.stats), m.refused_goals)

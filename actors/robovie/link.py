@@ -25,7 +25,7 @@ import numpy as np
 
 from eica_async import native as _native
 
-from .faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind
+from .faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind, Injects
 from .servoline import SimulatedServoLine
 
 
@@ -68,7 +68,7 @@ class _Impair:
         return bytes(out)
 
 
-class SerialLink(_native.SimLink):
+class SerialLink(Injects, _native.SimLink):
     """Master ⇄ servo line link. ``send`` puts a packet on the wire; ``read_until`` collects answers
     (both native; see ``_native.SimLink``)."""
 
@@ -85,13 +85,7 @@ class SerialLink(_native.SimLink):
         self.log = log if log is not None else FaultLog()
         self.faults = faults or FaultConfig()
 
-    @property
-    def faults(self) -> FaultConfig:
-        return self._faults
-
-    @faults.setter
-    def faults(self, faults: FaultConfig) -> None:
-        self._faults = faults
+    def _arm(self, faults: FaultConfig) -> None:
         self.set_impair(_Impair(faults, self._dice, self.log) if faults.link_faults else None)
 
     @property

@@ -215,15 +215,16 @@ class StreamParser:
 
     @property
     def garbage_bytes(self) -> int:
-        return self._core.garbage_bytes
+        """Bytes skipped while looking for a header."""
+        return self._core.counts()[0]
 
     @property
     def crc_errors(self) -> int:
-        return self._core.crc_errors
+        return self._core.counts()[1]
 
     @property
     def framing_errors(self) -> int:
-        return self._core.framing_errors
+        return self._core.counts()[2]
 
     def feed(self, data: bytes) -> list[Packet | ProtocolError]:
         return [_item(t) for t in self._core.feed(data)]

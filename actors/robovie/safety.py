@@ -89,10 +89,8 @@ class MeasuredState(Protocol):
 
 
 class Targets(NamedTuple):
-    """One step's output. An immutable record built every line cycle: a NamedTuple of plain
-    tuples is several times cheaper to build than a frozen dataclass of two new arrays, and
-    the backend converts the plain floats itself; ``positions`` and ``velocities`` give
-    them as arrays."""
+    """One step's output, built every line cycle: plain tuples, which the backend's native
+    step takes as they are; ``positions`` and ``velocities`` give them as arrays."""
 
     t: float
     names: tuple[str, ...]

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind
+from .faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind, Injects
 from .servo import HwError, ServoBank
 
 LATE_S = 0.050  # how late a "timed-out" servo answers: beyond any sane master time-out
@@ -36,7 +36,7 @@ class Reply(NamedTuple):
     packets: int = 1  # > 1: ``packets`` equal-sized packets from consecutive servos, back to back
 
 
-class SimulatedServoLine:
+class SimulatedServoLine(Injects):
     """Servos on one half-duplex line, stepped every ``cycle_s`` seconds of line time."""
 
     def __init__(
@@ -55,13 +55,7 @@ class SimulatedServoLine:
         self.log = log if log is not None else FaultLog()
         self.faults = faults or FaultConfig()
 
-    @property
-    def faults(self) -> FaultConfig:
-        return self._faults
-
-    @faults.setter
-    def faults(self, faults: FaultConfig) -> None:
-        self._faults = faults
+    def _arm(self, faults: FaultConfig) -> None:
         self.hooked = faults.timeout_p > 0.0 or faults.overload_p > 0.0 or faults.overheat_p > 0.0
 
     @property
@@ -77,7 +71,8 @@ class SimulatedServoLine:
 
     @property
     def steps(self) -> int:
-        return self._core.steps
+        """Line steps run."""
+        return self._core.counts()[0]
 
     @property
     def next_step_t(self) -> float:
@@ -85,11 +80,12 @@ class SimulatedServoLine:
 
     @property
     def packets_in(self) -> int:
-        return self._core.packets_in
+        """Packets that reached the servos (bad ones too)."""
+        return self._core.counts()[1]
 
     @property
     def bad_packets_in(self) -> int:
-        return self._core.bad_packets_in
+        return self._core.counts()[2]
 
     # -- time ---------------------------------------------------------------------------
 

@@ -185,17 +185,10 @@ impl PacketParser {
     fn pending(&self) -> usize {
         self.inner.pending()
     }
-    #[getter]
-    fn garbage_bytes(&self) -> u64 {
-        self.inner.garbage_bytes
-    }
-    #[getter]
-    fn crc_errors(&self) -> u64 {
-        self.inner.crc_errors
-    }
-    #[getter]
-    fn framing_errors(&self) -> u64 {
-        self.inner.framing_errors
+    /// (garbage bytes, CRC errors, framing errors) since the start.
+    fn counts(&self) -> (u64, u64, u64) {
+        let p = &self.inner;
+        (p.garbage_bytes, p.crc_errors, p.framing_errors)
     }
 }
 
@@ -278,21 +271,16 @@ impl ServoBus {
         self.inner.servos.iter().map(|s| s.id()).collect()
     }
 
-    #[getter]
-    fn steps(&self) -> u64 {
-        self.inner.steps
-    }
+    /// When the next bus step is due, s.
     #[getter]
     fn next_step_t(&self) -> f64 {
         self.inner.next_step_t
     }
-    #[getter]
-    fn packets_in(&self) -> u64 {
-        self.inner.packets_in
-    }
-    #[getter]
-    fn bad_packets_in(&self) -> u64 {
-        self.inner.bad_packets_in
+
+    /// (bus steps run, packets received, of them bad) since the start.
+    fn counts(&self) -> (u64, u64, u64) {
+        let b = &self.inner;
+        (b.steps, b.packets_in, b.bad_packets_in)
     }
 
     /// Run every bus step due at or before `t` (s).

@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 
 use crate::dynamixel::bus::Reply;
+use crate::dynamixel::joints::{Drive, JointMap};
 use crate::dynamixel::link::{Impair, SimLink as RustLink};
 use crate::dynamixel::master::{Detected, Event, Link, Master, MasterError, Report};
 use crate::py_bus::{packet_error, ServoBus};
@@ -241,28 +242,101 @@ fn master_err(e: MasterError<PyErr>) -> PyErr {
     }
 }
 
-/// One cycle's outcome. The arrays are this report's own: (n,) bool `fresh` (read this
-/// cycle), (n,) int32 `goal_raw`, `present_raw` (counts), `velocity_raw` (0.229 rpm units),
-/// each the last known value; `events`: detected since the previous report.
-#[pyclass(module = "eica_async._native", frozen, get_all)]
+/// One cycle's outcome: (n,) bool `fresh` (read this cycle), (n,) int32 `goal_raw`,
+/// `present_raw` (counts), `velocity_raw` (0.229 rpm units), each the last known value, made
+/// into a new array on each access (a caller that reads none pays for none); `events`:
+/// detected since the previous report.
+#[pyclass(module = "eica_async._native", frozen)]
 pub struct CycleReport {
+    #[pyo3(get)]
     t_start: f64,
+    #[pyo3(get)]
     t_end: f64,
     /// The cycle's traffic took longer than one bus cycle.
+    #[pyo3(get)]
     overrun: bool,
-    fresh: Py<PyArray1<bool>>,
-    goal_raw: Py<PyArray1<i32>>,
-    present_raw: Py<PyArray1<i32>>,
-    velocity_raw: Py<PyArray1<i32>>,
+    fresh: Vec<bool>,
+    goal: Vec<i32>,
+    present: Vec<i32>,
+    velocity: Vec<i32>,
+    #[pyo3(get)]
     events: Py<PyTuple>,
 }
 
 #[pymethods]
 impl CycleReport {
+    #[getter]
+    fn fresh<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_slice(py, &self.fresh)
+    }
+    #[getter]
+    fn goal_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
+        PyArray1::from_slice(py, &self.goal)
+    }
+    #[getter]
+    fn present_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
+        PyArray1::from_slice(py, &self.present)
+    }
+    #[getter]
+    fn velocity_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
+        PyArray1::from_slice(py, &self.velocity)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "CycleReport(t_start={}, t_end={}, overrun={}, ...)",
             self.t_start, self.t_end, self.overrun
+        )
+    }
+}
+
+/// One executer step's measured state (`hal.ServoState`): `t` s (when the read ended),
+/// joint `names`, (n,) float64 `positions` rad and `velocities` rad/s (last known), (n,)
+/// bool `fresh` (read this cycle), (n,) int64 read-only `hardware_error` (latched Hardware
+/// Error Status, 0: none), `torque_on`, and the `events` (faults) detected since the last.
+/// A backend written in Python builds one with the same arguments.
+#[pyclass(module = "eica_async._native", frozen, get_all)]
+pub struct ServoState {
+    t: f64,
+    names: Py<PyTuple>,
+    positions: Py<PyAny>,
+    velocities: Py<PyAny>,
+    fresh: Py<PyAny>,
+    hardware_error: Py<PyAny>,
+    torque_on: bool,
+    events: Py<PyTuple>,
+}
+
+#[pymethods]
+impl ServoState {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        t: f64,
+        names: Py<PyTuple>,
+        positions: Py<PyAny>,
+        velocities: Py<PyAny>,
+        fresh: Py<PyAny>,
+        hardware_error: Py<PyAny>,
+        torque_on: bool,
+        events: Py<PyTuple>,
+    ) -> Self {
+        ServoState {
+            t,
+            names,
+            positions,
+            velocities,
+            fresh,
+            hardware_error,
+            torque_on,
+            events,
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "ServoState(t={}, torque_on={}, ...)",
+            self.t, self.torque_on
         )
     }
 }
@@ -278,26 +352,100 @@ pub struct BusMaster {
     sim: Option<Py<SimLink>>,
     make_event: Option<Py<PyAny>>,
     hw_out: Option<(u64, Py<PyArray1<i64>>)>,
+    /// The joints (`set_joints`): their names, and the backend's step state.
+    joints: Option<(Py<PyTuple>, Drive)>,
+}
+
+type Done<T> = Result<T, MasterError<PyErr>>;
+/// (goals in counts, finite) of `to_raw`.
+type RawGoals<'py> = (Bound<'py, PyArray1<i32>>, Bound<'py, PyArray1<bool>>);
+
+/// `f` over the master's link: the native `SimLink`, or a link written in Python.
+fn with_link<T>(
+    py: Python<'_>,
+    link: &Py<PyAny>,
+    sim: &Option<Py<SimLink>>,
+    f: impl FnOnce(&mut dyn Link<Error = PyErr>) -> Done<T>,
+) -> PyResult<T> {
+    match sim {
+        Some(s) => {
+            let mut l = s.bind(py).try_borrow_mut()?;
+            let mut p = port(py, &mut l)?;
+            f(&mut p)
+        }
+        None => f(&mut PyLink { obj: link.bind(py) }),
+    }
+    .map_err(master_err)
 }
 
 impl BusMaster {
     fn run<T>(
         &mut self,
         py: Python<'_>,
-        f: impl FnOnce(&mut Master, &mut dyn Link<Error = PyErr>) -> Result<T, MasterError<PyErr>>,
+        f: impl FnOnce(&mut Master, &mut dyn Link<Error = PyErr>) -> Done<T>,
     ) -> PyResult<T> {
         let BusMaster {
             inner, link, sim, ..
         } = self;
-        match sim {
-            Some(s) => {
-                let mut l = s.bind(py).try_borrow_mut()?;
-                let mut p = port(py, &mut l)?;
-                f(inner, &mut p)
-            }
-            None => f(inner, &mut PyLink { obj: link.bind(py) }),
+        with_link(py, link, sim, |l| f(inner, l))
+    }
+
+    /// `run` with the joints' `Drive` (a `ValueError` before `set_joints`).
+    fn drive<T>(
+        &mut self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut Drive, &mut Master, &mut dyn Link<Error = PyErr>) -> Done<T>,
+    ) -> PyResult<T> {
+        let BusMaster {
+            inner,
+            link,
+            sim,
+            joints,
+            ..
+        } = self;
+        let (_, d) = joints
+            .as_mut()
+            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))?;
+        with_link(py, link, sim, |l| f(d, inner, l))
+    }
+
+    fn events<'py>(&self, py: Python<'py>, events: &[Event]) -> PyResult<Bound<'py, PyTuple>> {
+        if events.is_empty() {
+            return Ok(PyTuple::empty(py));
         }
-        .map_err(master_err)
+        let evs = events
+            .iter()
+            .map(|e| self.event(py, e))
+            .collect::<PyResult<Vec<_>>>()?;
+        PyTuple::new(py, evs)
+    }
+
+    /// The `ServoState` of report `r` in joint units.
+    fn state(&mut self, py: Python<'_>, r: &Report) -> PyResult<ServoState> {
+        let events = self.events(py, &r.events)?.unbind();
+        let hardware_error = self.hardware_errors(py)?.into_any().unbind();
+        let (names, d) = self
+            .joints
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))?;
+        Ok(ServoState {
+            t: r.t_end,
+            names: names.clone_ref(py),
+            positions: PyArray1::from_vec(py, d.map.positions(&r.present))
+                .into_any()
+                .unbind(),
+            velocities: PyArray1::from_vec(py, d.map.velocities(&r.velocity))
+                .into_any()
+                .unbind(),
+            fresh: PyArray1::from_slice(py, &r.fresh).into_any().unbind(),
+            hardware_error,
+            torque_on: d.torque,
+            events,
+        })
+    }
+
+    fn drive_counter(&self, f: impl Fn(&Drive) -> u64) -> u64 {
+        self.joints.as_ref().map_or(0, |(_, d)| f(d))
     }
 
     fn event<'py>(&self, py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyAny>> {
@@ -308,27 +456,16 @@ impl BusMaster {
         }
     }
 
-    fn report<'py>(&self, py: Python<'py>, r: Report) -> PyResult<CycleReport> {
-        let events = if r.events.is_empty() {
-            PyTuple::empty(py)
-        } else {
-            let evs = r
-                .events
-                .iter()
-                .map(|e| self.event(py, e))
-                .collect::<PyResult<Vec<_>>>()?;
-            PyTuple::new(py, evs)?
-        };
+    fn report(&self, py: Python<'_>, r: Report) -> PyResult<CycleReport> {
         Ok(CycleReport {
+            events: self.events(py, &r.events)?.unbind(),
             t_start: r.t_start,
             t_end: r.t_end,
             overrun: r.overrun,
-            // copies into NumPy's own memory: no container object per array
-            fresh: PyArray1::from_slice(py, &r.fresh).unbind(),
-            goal_raw: PyArray1::from_slice(py, &r.goal).unbind(),
-            present_raw: PyArray1::from_slice(py, &r.present).unbind(),
-            velocity_raw: PyArray1::from_slice(py, &r.velocity).unbind(),
-            events: events.unbind(),
+            fresh: r.fresh,
+            goal: r.goal,
+            present: r.present,
+            velocity: r.velocity,
         })
     }
 }
@@ -382,6 +519,7 @@ impl BusMaster {
             sim,
             make_event,
             hw_out: None,
+            joints: None,
         })
     }
 
@@ -527,6 +665,147 @@ impl BusMaster {
         Ok(out)
     }
 
+    /// The joints of the servos, in the same order: `names`, and per joint the zero offset
+    /// (counts), direction (1 or -1) and raw position limits (counts); `rad_per_count` rad
+    /// per position count, `rad_s_per_unit` rad/s per Present Velocity unit. Needed by the
+    /// joint-unit methods (`step`, `apply`, `read_joints`, `write_positions`, `to_raw`,
+    /// `torque_all`); torque is taken to be off until switched.
+    #[allow(clippy::too_many_arguments)]
+    fn set_joints(
+        &mut self,
+        names: Bound<'_, PyTuple>,
+        zero_raw: Vec<i64>,
+        direction: Vec<i64>,
+        raw_lo: Vec<i64>,
+        raw_hi: Vec<i64>,
+        rad_per_count: f64,
+        rad_s_per_unit: f64,
+    ) -> PyResult<()> {
+        let map = JointMap::new(
+            &zero_raw,
+            &direction,
+            &raw_lo,
+            &raw_hi,
+            rad_per_count,
+            rad_s_per_unit,
+        )
+        .map_err(PyValueError::new_err)?;
+        let n = self.inner.ids.len();
+        if map.len() != n || names.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{} names and {} joints for {n} servos",
+                names.len(),
+                map.len()
+            )));
+        }
+        self.joints = Some((names.unbind(), Drive::new(map)));
+        Ok(())
+    }
+
+    /// Goals in counts for angles `q` (n,) rad: ((n,) int32 rounded and clamped into each
+    /// joint's raw limits, (n,) bool finite); a non-finite angle's count is 0 (refused).
+    fn to_raw<'py>(&self, py: Python<'py>, q: Vec<f64>) -> PyResult<RawGoals<'py>> {
+        let (_, d) = self
+            .joints
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))?;
+        let n = d.map.len();
+        if q.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{} positions for {n} joints",
+                q.len()
+            )));
+        }
+        let (mut raw, mut ok) = (vec![0; n], vec![false; n]);
+        d.map.to_raw(&q, &mut raw, &mut ok);
+        Ok((PyArray1::from_vec(py, raw), PyArray1::from_vec(py, ok)))
+    }
+
+    /// Sync write the goals of angles `q` (n,) rad where `mask` (n,) bool, finite and not
+    /// blocked, clamped into the raw limits, from `now` (s). Non-finite angles are counted
+    /// (`refused_goals`).
+    fn write_positions(
+        &mut self,
+        py: Python<'_>,
+        q: Vec<f64>,
+        mask: Option<&Bound<'_, PyAny>>,
+        now: f64,
+    ) -> PyResult<()> {
+        let mask = mask.map(|m| cast_into::<bool>(m, q.len())).transpose()?;
+        self.drive(py, |d, m, l| {
+            d.write_positions(m, l, &q, mask.as_deref(), now)
+        })
+    }
+
+    /// Torque on (every servo not blocked) or off (all) by one sync write, from `now` (s).
+    fn torque_all(&mut self, py: Python<'_>, on: bool, now: f64) -> PyResult<()> {
+        self.drive(py, |d, m, l| d.torque_all(m, l, on, now))
+    }
+
+    /// The governor's output, from `now` (s): `torque_on` False switches torque off (once)
+    /// and writes nothing; else `write_positions(q, mask)`, then torque on if it was off.
+    fn apply(
+        &mut self,
+        py: Python<'_>,
+        now: f64,
+        q: Vec<f64>,
+        mask: Option<&Bound<'_, PyAny>>,
+        torque_on: bool,
+    ) -> PyResult<()> {
+        let mask = mask.map(|m| cast_into::<bool>(m, q.len())).transpose()?;
+        self.drive(py, |d, m, l| {
+            d.apply(m, l, &q, mask.as_deref(), torque_on, now)
+        })
+    }
+
+    /// Sync read every servo from `now` (s): the state in joint units, faults in `events`.
+    fn read_joints(&mut self, py: Python<'_>, now: f64) -> PyResult<ServoState> {
+        let r = self.drive(py, |d, m, l| d.read(m, l, now))?;
+        self.state(py, &r)
+    }
+
+    /// The executer backend's whole step, one call: `apply(now, q, mask, torque_on)` then
+    /// `read_joints(now)`.
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        now: f64,
+        q: Vec<f64>,
+        mask: Option<&Bound<'_, PyAny>>,
+        torque_on: bool,
+    ) -> PyResult<ServoState> {
+        let mask = mask.map(|m| cast_into::<bool>(m, q.len())).transpose()?;
+        let r = self.drive(py, |d, m, l| {
+            d.apply(m, l, &q, mask.as_deref(), torque_on, now)?;
+            d.read(m, l, now)
+        })?;
+        self.state(py, &r)
+    }
+
+    /// Torque is on (as last switched by `torque_all`, `apply` or `step`).
+    #[getter]
+    fn torque_on(&self) -> bool {
+        self.joints.as_ref().is_some_and(|(_, d)| d.torque)
+    }
+
+    /// State reads in joint units (`read_joints`, `step`).
+    #[getter]
+    fn cycles(&self) -> u64 {
+        self.drive_counter(|d| d.cycles)
+    }
+
+    /// Those of `cycles` whose traffic took longer than one bus cycle.
+    #[getter]
+    fn overruns(&self) -> u64 {
+        self.drive_counter(|d| d.overruns)
+    }
+
+    /// Goal angles refused because they were not finite.
+    #[getter]
+    fn refused_goals(&self) -> u64 {
+        self.drive_counter(|d| d.refused)
+    }
+
     /// (n,) int64 latched Hardware Error Status per servo (-1: alert seen, bits unreadable).
     /// Read-only; the same array until an error is latched or cleared.
     fn hardware_errors<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
@@ -577,5 +856,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SimLink>()?;
     m.add_class::<BusMaster>()?;
     m.add_class::<CycleReport>()?;
+    m.add_class::<ServoState>()?;
     Ok(())
 }

@@ -128,7 +128,7 @@ def test_servo_level_safe_stop(model: RobovieModel) -> None:
     assert state.velocities[0] > 0.5  # moving
     backend.safe_stop(t, StopMode.HOLD)
     assert np.array_equal(backend.line.bank.register(Addr.GOAL_POSITION),
-                          backend.to_raw(state.positions))
+                          backend.master.to_raw(state.positions.tolist())[0])
     backend.safe_stop(t, StopMode.TORQUE_OFF)
     assert np.all(torque(backend) == 0)
     h = backend.health()

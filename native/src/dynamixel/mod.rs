@@ -2,6 +2,7 @@
 //! simulated servos and the bus they share.
 
 pub mod bus;
+pub mod joints;
 pub mod link;
 pub mod master;
 pub mod protocol;

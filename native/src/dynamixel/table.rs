@@ -65,19 +65,9 @@ const fn reg(
     }
 }
 
-/// A signed register (`reg` otherwise).
-const fn sreg(
-    addr: u16,
-    size: u8,
-    name: &'static str,
-    access: Access,
-    init: i64,
-    range: Range,
-) -> Reg {
-    Reg {
-        signed: true,
-        ..reg(addr, size, name, access, init, range)
-    }
+/// `r`, signed (two's complement).
+const fn signed(r: Reg) -> Reg {
+    Reg { signed: true, ..r }
 }
 
 use Access::{R, RW};
@@ -162,7 +152,14 @@ const COMMON: &[Reg] = &[
     reg(11, 1, "Operating Mode", RW, 3, OneOf(MODES)),
     reg(12, 1, "Secondary(Shadow) ID", RW, 255, Span(0, 255)),
     reg(13, 1, "Protocol Type", RW, 2, OneOf(&[1, 2])),
-    sreg(20, 4, "Homing Offset", RW, 0, Span(-1_044_479, 1_044_479)),
+    signed(reg(
+        20,
+        4,
+        "Homing Offset",
+        RW,
+        0,
+        Span(-1_044_479, 1_044_479),
+    )),
     reg(24, 4, "Moving Threshold", RW, 10, Span(0, 1023)),
     reg(31, 1, "Temperature Limit", RW, 80, Span(0, 100)),
     reg(32, 2, "Max Voltage Limit", RW, 160, Span(95, 160)),
@@ -187,21 +184,21 @@ const COMMON: &[Reg] = &[
     reg(88, 2, "Feedforward 2nd Gain", RW, 0, Span(0, 16383)),
     reg(90, 2, "Feedforward 1st Gain", RW, 0, Span(0, 16383)),
     reg(98, 1, "Bus Watchdog", RW, 0, Range::Watchdog),
-    sreg(100, 2, "Goal PWM", RW, 0, PlusMinus(36)),
-    sreg(102, 2, "Goal Current", RW, 0, PlusMinus(38)),
-    sreg(104, 4, "Goal Velocity", RW, 0, PlusMinus(44)),
+    signed(reg(100, 2, "Goal PWM", RW, 0, PlusMinus(36))),
+    signed(reg(102, 2, "Goal Current", RW, 0, PlusMinus(38))),
+    signed(reg(104, 4, "Goal Velocity", RW, 0, PlusMinus(44))),
     reg(108, 4, "Profile Acceleration", RW, 0, Span(0, 32767)),
     reg(112, 4, "Profile Velocity", RW, 0, Span(0, 32767)),
-    sreg(116, 4, "Goal Position", RW, 0, Range::GoalPosition),
+    signed(reg(116, 4, "Goal Position", RW, 0, Range::GoalPosition)),
     reg(120, 2, "Realtime Tick", R, 0, Any),
     reg(122, 1, "Moving", R, 0, Any),
     reg(123, 1, "Moving Status", R, 0, Any),
-    sreg(124, 2, "Present PWM", R, 0, Any),
-    sreg(126, 2, "Present Current", R, 0, Any),
-    sreg(128, 4, "Present Velocity", R, 0, Any),
-    sreg(132, 4, "Present Position", R, 0, Any),
-    sreg(136, 4, "Velocity Trajectory", R, 0, Any),
-    sreg(140, 4, "Position Trajectory", R, 0, Any),
+    signed(reg(124, 2, "Present PWM", R, 0, Any)),
+    signed(reg(126, 2, "Present Current", R, 0, Any)),
+    signed(reg(128, 4, "Present Velocity", R, 0, Any)),
+    signed(reg(132, 4, "Present Position", R, 0, Any)),
+    signed(reg(136, 4, "Velocity Trajectory", R, 0, Any)),
+    signed(reg(140, 4, "Position Trajectory", R, 0, Any)),
     reg(144, 2, "Present Input Voltage", R, 0, Any),
     reg(146, 1, "Present Temperature", R, 0, Any),
     reg(147, 1, "Backup Ready", R, 0, Any),
