@@ -5,6 +5,7 @@
 //! and the event records of detected faults.
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::buffer::PyBuffer;
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
@@ -488,6 +489,18 @@ fn cast_into<'py, T: numpy::Element + Copy>(
     Ok(out.readonly().as_array().to_vec())
 }
 
+/// Goals in counts as (n,) int32: an int32 buffer of n (a NumPy row) is copied through the
+/// buffer protocol, which skips NumPy's type lookups and borrow tracking (a 200 Hz cycle
+/// pays them cold); anything else is cast as `cast_into` casts.
+fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<i32>> {
+    if let Ok(b) = PyBuffer::<i32>::get(values) {
+        if b.dimensions() == 1 && b.item_count() == n {
+            return b.to_vec(values.py());
+        }
+    }
+    cast_into::<i32>(values, n)
+}
+
 #[pymethods]
 impl BusMaster {
     #[new]
@@ -566,7 +579,7 @@ impl BusMaster {
         mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<CycleReport> {
         let n = self.inner.ids.len();
-        let goals = goals_raw.map(|g| cast_into::<i32>(g, n)).transpose()?;
+        let goals = goals_raw.map(|g| goals_into(g, n)).transpose()?;
         let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
         let r = self.run(py, |m, l| {
             m.cycle(l, now, goals.as_deref(), mask.as_deref())
@@ -584,7 +597,7 @@ impl BusMaster {
         now: f64,
     ) -> PyResult<()> {
         let n = self.inner.ids.len();
-        let goals = cast_into::<i32>(goals_raw, n)?;
+        let goals = goals_into(goals_raw, n)?;
         let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
         self.run(py, |m, l| m.write_goals(l, &goals, mask.as_deref(), now))
     }

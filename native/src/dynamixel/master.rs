@@ -317,16 +317,15 @@ impl Master {
                 "goals and mask must have one entry per servo ({n})"
             )));
         }
-        let ok: Vec<bool> = (0..n)
-            .map(|i| mask.is_none_or(|m| m[i]) && !self.blocked[i])
-            .collect();
-        if !ok.iter().any(|&o| o) {
+        let ok = |i: usize| mask.is_none_or(|m| m[i]) && !self.blocked[i];
+        if !(0..n).any(ok) {
             return Ok(());
         }
         let t0 = if now > self.t { now } else { self.t };
         link.clear_rx().map_err(MasterError::Link)?;
-        let mut params = addr_len(STATE_ADDR, 4);
-        for i in (0..n).filter(|&i| ok[i]) {
+        let mut params = Vec::with_capacity(4 + 5 * n);
+        params.extend_from_slice(&addr_len(STATE_ADDR, 4));
+        for i in (0..n).filter(|&i| ok(i)) {
             params.push(self.ids[i]);
             params.extend_from_slice(&goals[i].to_le_bytes());
             self.pending[i] = Some(goals[i]);
