@@ -1,8 +1,8 @@
 """The hardware abstraction: what the executer needs from a robot, and the simulated backend.
 
 ``ExecuterBackend`` is the seam: connect, apply joint goals, read joint state
-(positions, velocities, servo errors), safe stop (hold or torque off), reboot a
-servo, health. ``SimulatedServoBackend`` implements it as
+(positions, velocities, servo errors), both at once (``step``), safe stop (hold or
+torque off), reboot a servo, health. ``SimulatedServoBackend`` implements it as
 ``LineMaster`` → ``SerialLink`` (virtual time, fault injection) → ``SimulatedServoLine``
 (Protocol 2.0 servos). Goals only come in as ``safety.Targets`` (the governor's
 output); the native master converts them to counts, clamped once more to each servo's

@@ -291,56 +291,40 @@ impl CycleReport {
     }
 }
 
-/// One executer step's measured state (`hal.ServoState`): `t` s (when the read ended),
-/// joint `names`, (n,) float64 `positions` rad and `velocities` rad/s (last known), (n,)
-/// bool `fresh` (read this cycle), (n,) int64 read-only `hardware_error` (latched Hardware
-/// Error Status, 0: none), `torque_on`, and the `events` (faults) detected since the last.
-/// A backend written in Python builds one with the same arguments.
-#[pyclass(module = "eica_async._native", frozen, get_all)]
-pub struct ServoState {
-    t: f64,
-    names: Py<PyTuple>,
-    positions: Py<PyAny>,
-    velocities: Py<PyAny>,
-    fresh: Py<PyAny>,
-    hardware_error: Py<PyAny>,
-    torque_on: bool,
-    events: Py<PyTuple>,
-}
+// the constructor pyo3 generates from the fields takes all eight
+#[allow(clippy::too_many_arguments)]
+mod servo_state {
+    use pyo3::prelude::*;
+    use pyo3::types::PyTuple;
 
-#[pymethods]
-impl ServoState {
-    #[new]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        t: f64,
-        names: Py<PyTuple>,
-        positions: Py<PyAny>,
-        velocities: Py<PyAny>,
-        fresh: Py<PyAny>,
-        hardware_error: Py<PyAny>,
-        torque_on: bool,
-        events: Py<PyTuple>,
-    ) -> Self {
-        ServoState {
-            t,
-            names,
-            positions,
-            velocities,
-            fresh,
-            hardware_error,
-            torque_on,
-            events,
+    /// One executer step's measured state (`hal.ServoState`): `t` s (when the read ended),
+    /// joint `names`, (n,) float64 `positions` rad and `velocities` rad/s (last known), (n,)
+    /// bool `fresh` (read this cycle), (n,) int64 read-only `hardware_error` (latched Hardware
+    /// Error Status, 0: none), `torque_on`, and the `events` (faults) detected since the last.
+    /// A backend written in Python builds one with the same arguments, in that order.
+    #[pyclass(module = "eica_async._native", frozen, get_all, new = "from_fields")]
+    pub struct ServoState {
+        pub(crate) t: f64,
+        pub(crate) names: Py<PyTuple>,
+        pub(crate) positions: Py<PyAny>,
+        pub(crate) velocities: Py<PyAny>,
+        pub(crate) fresh: Py<PyAny>,
+        pub(crate) hardware_error: Py<PyAny>,
+        pub(crate) torque_on: bool,
+        pub(crate) events: Py<PyTuple>,
+    }
+
+    #[pymethods]
+    impl ServoState {
+        fn __repr__(&self) -> String {
+            format!(
+                "ServoState(t={}, torque_on={}, ...)",
+                self.t, self.torque_on
+            )
         }
     }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "ServoState(t={}, torque_on={}, ...)",
-            self.t, self.torque_on
-        )
-    }
 }
+pub use servo_state::ServoState;
 
 /// The bus master for servos `ids` (in joint order) on `link`: a `SimLink` (all native), or
 /// any object with `send`, `read_until`, `clear_rx`, `transfer_time`. `make_event(t,
@@ -425,10 +409,7 @@ impl BusMaster {
     fn state(&mut self, py: Python<'_>, r: &Report) -> PyResult<ServoState> {
         let events = self.events(py, &r.events)?.unbind();
         let hardware_error = self.hardware_errors(py)?.into_any().unbind();
-        let (names, d) = self
-            .joints
-            .as_ref()
-            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))?;
+        let (names, d) = self.joints()?;
         Ok(ServoState {
             t: r.t_end,
             names: names.clone_ref(py),
@@ -443,6 +424,12 @@ impl BusMaster {
             torque_on: d.torque,
             events,
         })
+    }
+
+    fn joints(&self) -> PyResult<&(Py<PyTuple>, Drive)> {
+        self.joints
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))
     }
 
     fn drive_counter(&self, f: impl Fn(&Drive) -> u64) -> u64 {
@@ -718,10 +705,7 @@ impl BusMaster {
     /// Goals in counts for angles `q` (n,) rad: ((n,) int32 rounded and clamped into each
     /// joint's raw limits, (n,) bool finite); a non-finite angle's count is 0 (refused).
     fn to_raw<'py>(&self, py: Python<'py>, q: Vec<f64>) -> PyResult<RawGoals<'py>> {
-        let (_, d) = self
-            .joints
-            .as_ref()
-            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))?;
+        let (_, d) = self.joints()?;
         let n = d.map.len();
         if q.len() != n {
             return Err(PyValueError::new_err(format!(

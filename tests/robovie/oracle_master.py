@@ -351,14 +351,14 @@ class OracleMaster:
 
 
 from actors.robovie.servoline import Reply, SimulatedServoLine
-from actors.robovie.faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind
+from actors.robovie.faults import Dice, FaultConfig, FaultLog, InjectedFault, InjectedKind, Injects
 
 
 def _arrival(chunk: tuple[float, float, bytes]) -> float:
     return chunk[1]
 
 
-class OracleLink:
+class OracleLink(Injects):
     """Master ⇄ servo line link. ``send`` puts a packet on the wire; ``read_until`` collects answers."""
 
     def __init__(
@@ -381,13 +381,7 @@ class OracleLink:
         # (first byte arrives, last byte arrives, bytes), sorted by arrival
         self._rx: list[tuple[float, float, bytes]] = []
 
-    @property
-    def faults(self) -> FaultConfig:
-        return self._faults
-
-    @faults.setter
-    def faults(self, faults: FaultConfig) -> None:
-        self._faults = faults
+    def _arm(self, faults: FaultConfig) -> None:
         self._link_faults = faults.link_faults
 
     def transfer_time(self, nbytes: int) -> float:
