@@ -243,14 +243,14 @@ class BusMaster:
         and not blocked, from ``now`` s; non-finite angles are counted (``refused_goals``)."""
     def torque_all(self, on: bool, now: float, /) -> None:
         """Torque on (each servo not blocked) or off (all), one sync write, from ``now`` s."""
-    def apply(self, now: float, q: Sequence[float], mask: npt.ArrayLike | None,
-              torque_on: bool, /) -> None:
-        """The governor's output from ``now`` s: ``torque_on`` False switches torque off
-        (once), nothing written; else ``write_positions(q, mask)``, then torque on if off."""
+    def apply(self, now: float, targets: Any, /) -> None:
+        """The governor's output ``targets`` (``safety.Targets``: ``q`` (n,) rad,
+        ``write_mask`` (n,) bool or None, ``torque_on``) from ``now`` s: ``torque_on`` False
+        switches torque off (once), nothing written; else ``write_positions(q,
+        write_mask)``, then torque on if it was off."""
     def read_joints(self, now: float, /) -> ServoState:
         """Sync read every servo from ``now`` s: the state in joint units."""
-    def step(self, now: float, q: Sequence[float], mask: npt.ArrayLike | None,
-             torque_on: bool, /) -> ServoState:
+    def step(self, now: float, targets: Any, /) -> ServoState:
         """The executer backend's step in one call: ``apply`` then ``read_joints``."""
     @property
     def torque_on(self) -> bool:

@@ -145,15 +145,14 @@ class SimulatedServoBackend(ExecuterBackend):
         return state
 
     def apply(self, targets: Targets, now: float) -> None:
-        self.master.apply(now, targets.q, targets.write_mask, targets.torque_on)
+        self.master.apply(now, targets)
 
     def read_state(self, now: float) -> ServoState:
         self._last = state = self.master.read_joints(now)
         return state
 
     def step(self, targets: Targets, now: float) -> ServoState:
-        self._last = state = self.master.step(now, targets.q, targets.write_mask,
-                                              targets.torque_on)
+        self._last = state = self.master.step(now, targets)
         return state
 
     def safe_stop(self, now: float, mode: StopMode) -> None:

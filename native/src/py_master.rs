@@ -243,46 +243,38 @@ fn master_err(e: MasterError<PyErr>) -> PyErr {
     }
 }
 
+/// A report's array, made into a new NumPy array on each access (a caller that reads none
+/// pays for none).
+pub struct Lazy<T>(Vec<T>);
+
+impl<'py, T: numpy::Element + Copy> IntoPyObject<'py> for &Lazy<T> {
+    type Target = PyArray1<T>;
+    type Output = Bound<'py, PyArray1<T>>;
+    type Error = std::convert::Infallible;
+
+    fn into_pyobject(self, py: Python<'py>) -> Result<Self::Output, Self::Error> {
+        Ok(PyArray1::from_slice(py, &self.0))
+    }
+}
+
 /// One cycle's outcome: (n,) bool `fresh` (read this cycle), (n,) int32 `goal_raw`,
-/// `present_raw` (counts), `velocity_raw` (0.229 rpm units), each the last known value, made
-/// into a new array on each access (a caller that reads none pays for none); `events`:
-/// detected since the previous report.
-#[pyclass(module = "eica_async._native", frozen)]
+/// `present_raw` (counts), `velocity_raw` (0.229 rpm units), each the last known value, a
+/// new array on each access; `events`: detected since the previous report.
+#[pyclass(module = "eica_async._native", frozen, get_all)]
 pub struct CycleReport {
-    #[pyo3(get)]
     t_start: f64,
-    #[pyo3(get)]
     t_end: f64,
     /// The cycle's traffic took longer than one bus cycle.
-    #[pyo3(get)]
     overrun: bool,
-    fresh: Vec<bool>,
-    goal: Vec<i32>,
-    present: Vec<i32>,
-    velocity: Vec<i32>,
-    #[pyo3(get)]
+    fresh: Lazy<bool>,
+    goal_raw: Lazy<i32>,
+    present_raw: Lazy<i32>,
+    velocity_raw: Lazy<i32>,
     events: Py<PyTuple>,
 }
 
 #[pymethods]
 impl CycleReport {
-    #[getter]
-    fn fresh<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        PyArray1::from_slice(py, &self.fresh)
-    }
-    #[getter]
-    fn goal_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
-        PyArray1::from_slice(py, &self.goal)
-    }
-    #[getter]
-    fn present_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
-        PyArray1::from_slice(py, &self.present)
-    }
-    #[getter]
-    fn velocity_raw<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
-        PyArray1::from_slice(py, &self.velocity)
-    }
-
     fn __repr__(&self) -> String {
         format!(
             "CycleReport(t_start={}, t_end={}, overrun={}, ...)",
@@ -450,10 +442,10 @@ impl BusMaster {
             t_start: r.t_start,
             t_end: r.t_end,
             overrun: r.overrun,
-            fresh: r.fresh,
-            goal: r.goal,
-            present: r.present,
-            velocity: r.velocity,
+            fresh: Lazy(r.fresh),
+            goal_raw: Lazy(r.goal),
+            present_raw: Lazy(r.present),
+            velocity_raw: Lazy(r.velocity),
         })
     }
 }
@@ -486,6 +478,18 @@ fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<i32>> {
         }
     }
     cast_into::<i32>(values, n)
+}
+
+/// (q rad, write mask, torque on) of the governor's `Targets` (or any object with them).
+fn governed(targets: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Option<Vec<bool>>, bool)> {
+    let q: Vec<f64> = targets.getattr("q")?.extract()?;
+    let mask = targets.getattr("write_mask")?;
+    let mask = if mask.is_none() {
+        None
+    } else {
+        Some(cast_into::<bool>(&mask, q.len())?)
+    };
+    Ok((q, mask, targets.getattr("torque_on")?.extract()?))
 }
 
 #[pymethods]
@@ -739,20 +743,12 @@ impl BusMaster {
         self.drive(py, |d, m, l| d.torque_all(m, l, on, now))
     }
 
-    /// The governor's output, from `now` (s): `torque_on` False switches torque off (once)
-    /// and writes nothing; else `write_positions(q, mask)`, then torque on if it was off.
-    fn apply(
-        &mut self,
-        py: Python<'_>,
-        now: f64,
-        q: Vec<f64>,
-        mask: Option<&Bound<'_, PyAny>>,
-        torque_on: bool,
-    ) -> PyResult<()> {
-        let mask = mask.map(|m| cast_into::<bool>(m, q.len())).transpose()?;
-        self.drive(py, |d, m, l| {
-            d.apply(m, l, &q, mask.as_deref(), torque_on, now)
-        })
+    /// The governor's output `targets` (its `q` (n,) rad, `write_mask` (n,) bool or None,
+    /// `torque_on`), from `now` (s): `torque_on` False switches torque off (once) and writes
+    /// nothing; else `write_positions(q, write_mask)`, then torque on if it was off.
+    fn apply(&mut self, py: Python<'_>, now: f64, targets: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (q, mask, on) = governed(targets)?;
+        self.drive(py, |d, m, l| d.apply(m, l, &q, mask.as_deref(), on, now))
     }
 
     /// Sync read every servo from `now` (s): the state in joint units, faults in `events`.
@@ -761,19 +757,17 @@ impl BusMaster {
         self.state(py, &r)
     }
 
-    /// The executer backend's whole step, one call: `apply(now, q, mask, torque_on)` then
+    /// The executer backend's whole step, one call: `apply(now, targets)` then
     /// `read_joints(now)`.
     fn step(
         &mut self,
         py: Python<'_>,
         now: f64,
-        q: Vec<f64>,
-        mask: Option<&Bound<'_, PyAny>>,
-        torque_on: bool,
+        targets: &Bound<'_, PyAny>,
     ) -> PyResult<ServoState> {
-        let mask = mask.map(|m| cast_into::<bool>(m, q.len())).transpose()?;
+        let (q, mask, on) = governed(targets)?;
         let r = self.drive(py, |d, m, l| {
-            d.apply(m, l, &q, mask.as_deref(), torque_on, now)?;
+            d.apply(m, l, &q, mask.as_deref(), on, now)?;
             d.read(m, l, now)
         })?;
         self.state(py, &r)

@@ -6,6 +6,7 @@ raw limits, and a non-finite angle is refused and counted, never sent."""
 from __future__ import annotations
 
 import os
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -28,6 +29,14 @@ _ANGLE = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
 _ANGLES = st.lists(_ANGLE, min_size=N, max_size=N)
 
 
+class _Targets(NamedTuple):
+    """What the native step reads of ``safety.Targets``."""
+
+    q: list[float]
+    write_mask: np.ndarray | None
+    torque_on: bool
+
+
 @settings(max_examples=EXAMPLES, deadline=None)
 @given(_ANGLES)
 def test_goal_counts_match_the_oracle(q: list[float]) -> None:
@@ -48,7 +57,7 @@ def test_a_step_never_sends_a_goal_past_the_limits_nor_a_non_finite_one(
     backend.connect(0.0)
     bank = backend.line.bank
     before = bank.register(Addr.GOAL_POSITION).copy()
-    state = backend.master.step(0.005, q, np.array(mask), True)
+    state = backend.master.step(0.005, _Targets(q, np.array(mask), True))
     goals = bank.register(Addr.GOAL_POSITION)
     raw, ok = REF.to_raw(np.array(q))
     sent = ok & np.array(mask)
@@ -65,11 +74,11 @@ def test_a_wrong_number_of_angles_is_a_value_error(q: list[float]) -> None:
     backend = SimulatedServoBackend(MODEL, seed=0)
     backend.connect(0.0)
     with pytest.raises(ValueError, match="one entry per joint"):
-        backend.master.step(0.005, q, None, True)
+        backend.master.step(0.005, _Targets(q, None, True))
     with pytest.raises(ValueError, match="positions for"):
         backend.master.to_raw(q)
     with pytest.raises(TypeError):
-        backend.master.step(0.005, ["x"] * N, None, True)  # type: ignore[list-item]
+        backend.master.step(0.005, _Targets(["x"] * N, None, True))  # type: ignore[list-item]
 
 
 def test_the_state_in_joint_units_matches_the_oracle_along_a_motion() -> None:
