@@ -5,11 +5,13 @@
 //! and the event records of detected faults.
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use pyo3::buffer::PyBuffer;
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 
 use crate::dynamixel::bus::Reply;
+use crate::dynamixel::joints::{Drive, JointMap};
 use crate::dynamixel::link::{Impair, SimLink as RustLink};
 use crate::dynamixel::master::{Detected, Event, Link, Master, MasterError, Report};
 use crate::py_bus::{packet_error, ServoBus};
@@ -241,19 +243,33 @@ fn master_err(e: MasterError<PyErr>) -> PyErr {
     }
 }
 
-/// One cycle's outcome. The arrays are this report's own: (n,) bool `fresh` (read this
-/// cycle), (n,) int32 `goal_raw`, `present_raw` (counts), `velocity_raw` (0.229 rpm units),
-/// each the last known value; `events`: detected since the previous report.
+/// A report's array, made into a new NumPy array on each access (a caller that reads none
+/// pays for none).
+pub struct Lazy<T>(Vec<T>);
+
+impl<'py, T: numpy::Element + Copy> IntoPyObject<'py> for &Lazy<T> {
+    type Target = PyArray1<T>;
+    type Output = Bound<'py, PyArray1<T>>;
+    type Error = std::convert::Infallible;
+
+    fn into_pyobject(self, py: Python<'py>) -> Result<Self::Output, Self::Error> {
+        Ok(PyArray1::from_slice(py, &self.0))
+    }
+}
+
+/// One cycle's outcome: (n,) bool `fresh` (read this cycle), (n,) int32 `goal_raw`,
+/// `present_raw` (counts), `velocity_raw` (0.229 rpm units), each the last known value, a
+/// new array on each access; `events`: detected since the previous report.
 #[pyclass(module = "eica_async._native", frozen, get_all)]
 pub struct CycleReport {
     t_start: f64,
     t_end: f64,
     /// The cycle's traffic took longer than one bus cycle.
     overrun: bool,
-    fresh: Py<PyArray1<bool>>,
-    goal_raw: Py<PyArray1<i32>>,
-    present_raw: Py<PyArray1<i32>>,
-    velocity_raw: Py<PyArray1<i32>>,
+    fresh: Lazy<bool>,
+    goal_raw: Lazy<i32>,
+    present_raw: Lazy<i32>,
+    velocity_raw: Lazy<i32>,
     events: Py<PyTuple>,
 }
 
@@ -267,6 +283,41 @@ impl CycleReport {
     }
 }
 
+// the constructor pyo3 generates from the fields takes all eight
+#[allow(clippy::too_many_arguments)]
+mod servo_state {
+    use pyo3::prelude::*;
+    use pyo3::types::PyTuple;
+
+    /// One executer step's measured state (`hal.ServoState`): `t` s (when the read ended),
+    /// joint `names`, (n,) float64 `positions` rad and `velocities` rad/s (last known), (n,)
+    /// bool `fresh` (read this cycle), (n,) int64 read-only `hardware_error` (latched Hardware
+    /// Error Status, 0: none), `torque_on`, and the `events` (faults) detected since the last.
+    /// A backend written in Python builds one with the same arguments, in that order.
+    #[pyclass(module = "eica_async._native", frozen, get_all, new = "from_fields")]
+    pub struct ServoState {
+        pub(crate) t: f64,
+        pub(crate) names: Py<PyTuple>,
+        pub(crate) positions: Py<PyAny>,
+        pub(crate) velocities: Py<PyAny>,
+        pub(crate) fresh: Py<PyAny>,
+        pub(crate) hardware_error: Py<PyAny>,
+        pub(crate) torque_on: bool,
+        pub(crate) events: Py<PyTuple>,
+    }
+
+    #[pymethods]
+    impl ServoState {
+        fn __repr__(&self) -> String {
+            format!(
+                "ServoState(t={}, torque_on={}, ...)",
+                self.t, self.torque_on
+            )
+        }
+    }
+}
+pub use servo_state::ServoState;
+
 /// The bus master for servos `ids` (in joint order) on `link`: a `SimLink` (all native), or
 /// any object with `send`, `read_until`, `clear_rx`, `transfer_time`. `make_event(t,
 /// servo_id, kind, detail)` builds the record of a detected fault (kind: a `Detected`
@@ -278,26 +329,103 @@ pub struct BusMaster {
     sim: Option<Py<SimLink>>,
     make_event: Option<Py<PyAny>>,
     hw_out: Option<(u64, Py<PyArray1<i64>>)>,
+    /// The joints (`set_joints`): their names, and the backend's step state.
+    joints: Option<(Py<PyTuple>, Drive)>,
+}
+
+type Done<T> = Result<T, MasterError<PyErr>>;
+/// (goals in counts, finite) of `to_raw`.
+type RawGoals<'py> = (Bound<'py, PyArray1<i32>>, Bound<'py, PyArray1<bool>>);
+
+/// `f` over the master's link: the native `SimLink`, or a link written in Python.
+fn with_link<T>(
+    py: Python<'_>,
+    link: &Py<PyAny>,
+    sim: &Option<Py<SimLink>>,
+    f: impl FnOnce(&mut dyn Link<Error = PyErr>) -> Done<T>,
+) -> PyResult<T> {
+    match sim {
+        Some(s) => {
+            let mut l = s.bind(py).try_borrow_mut()?;
+            let mut p = port(py, &mut l)?;
+            f(&mut p)
+        }
+        None => f(&mut PyLink { obj: link.bind(py) }),
+    }
+    .map_err(master_err)
 }
 
 impl BusMaster {
     fn run<T>(
         &mut self,
         py: Python<'_>,
-        f: impl FnOnce(&mut Master, &mut dyn Link<Error = PyErr>) -> Result<T, MasterError<PyErr>>,
+        f: impl FnOnce(&mut Master, &mut dyn Link<Error = PyErr>) -> Done<T>,
     ) -> PyResult<T> {
         let BusMaster {
             inner, link, sim, ..
         } = self;
-        match sim {
-            Some(s) => {
-                let mut l = s.bind(py).try_borrow_mut()?;
-                let mut p = port(py, &mut l)?;
-                f(inner, &mut p)
-            }
-            None => f(inner, &mut PyLink { obj: link.bind(py) }),
+        with_link(py, link, sim, |l| f(inner, l))
+    }
+
+    /// `run` with the joints' `Drive` (a `ValueError` before `set_joints`).
+    fn drive<T>(
+        &mut self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut Drive, &mut Master, &mut dyn Link<Error = PyErr>) -> Done<T>,
+    ) -> PyResult<T> {
+        let BusMaster {
+            inner,
+            link,
+            sim,
+            joints,
+            ..
+        } = self;
+        let (_, d) = joints
+            .as_mut()
+            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))?;
+        with_link(py, link, sim, |l| f(d, inner, l))
+    }
+
+    fn events<'py>(&self, py: Python<'py>, events: &[Event]) -> PyResult<Bound<'py, PyTuple>> {
+        if events.is_empty() {
+            return Ok(PyTuple::empty(py));
         }
-        .map_err(master_err)
+        let evs = events
+            .iter()
+            .map(|e| self.event(py, e))
+            .collect::<PyResult<Vec<_>>>()?;
+        PyTuple::new(py, evs)
+    }
+
+    /// The `ServoState` of report `r` in joint units.
+    fn state(&mut self, py: Python<'_>, r: &Report) -> PyResult<ServoState> {
+        let events = self.events(py, &r.events)?.unbind();
+        let hardware_error = self.hardware_errors(py)?.into_any().unbind();
+        let (names, d) = self.joints()?;
+        Ok(ServoState {
+            t: r.t_end,
+            names: names.clone_ref(py),
+            positions: PyArray1::from_vec(py, d.map.positions(&r.present))
+                .into_any()
+                .unbind(),
+            velocities: PyArray1::from_vec(py, d.map.velocities(&r.velocity))
+                .into_any()
+                .unbind(),
+            fresh: PyArray1::from_slice(py, &r.fresh).into_any().unbind(),
+            hardware_error,
+            torque_on: d.torque,
+            events,
+        })
+    }
+
+    fn joints(&self) -> PyResult<&(Py<PyTuple>, Drive)> {
+        self.joints
+            .as_ref()
+            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))
+    }
+
+    fn drive_counter(&self, f: impl Fn(&Drive) -> u64) -> u64 {
+        self.joints.as_ref().map_or(0, |(_, d)| f(d))
     }
 
     fn event<'py>(&self, py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyAny>> {
@@ -308,27 +436,16 @@ impl BusMaster {
         }
     }
 
-    fn report<'py>(&self, py: Python<'py>, r: Report) -> PyResult<CycleReport> {
-        let events = if r.events.is_empty() {
-            PyTuple::empty(py)
-        } else {
-            let evs = r
-                .events
-                .iter()
-                .map(|e| self.event(py, e))
-                .collect::<PyResult<Vec<_>>>()?;
-            PyTuple::new(py, evs)?
-        };
+    fn report(&self, py: Python<'_>, r: Report) -> PyResult<CycleReport> {
         Ok(CycleReport {
+            events: self.events(py, &r.events)?.unbind(),
             t_start: r.t_start,
             t_end: r.t_end,
             overrun: r.overrun,
-            // copies into NumPy's own memory: no container object per array
-            fresh: PyArray1::from_slice(py, &r.fresh).unbind(),
-            goal_raw: PyArray1::from_slice(py, &r.goal).unbind(),
-            present_raw: PyArray1::from_slice(py, &r.present).unbind(),
-            velocity_raw: PyArray1::from_slice(py, &r.velocity).unbind(),
-            events: events.unbind(),
+            fresh: Lazy(r.fresh),
+            goal_raw: Lazy(r.goal),
+            present_raw: Lazy(r.present),
+            velocity_raw: Lazy(r.velocity),
         })
     }
 }
@@ -349,6 +466,30 @@ fn cast_into<'py, T: numpy::Element + Copy>(
     let out = PyArray1::<T>::zeros(values.py(), n, false);
     out.as_any().set_item(values.py().Ellipsis(), values)?;
     Ok(out.readonly().as_array().to_vec())
+}
+
+/// Goals in counts as (n,) int32: an int32 buffer of n (a NumPy row) is copied through the
+/// buffer protocol, which skips NumPy's type lookups and borrow tracking (a 200 Hz cycle
+/// pays them cold); anything else is cast as `cast_into` casts.
+fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<i32>> {
+    if let Ok(b) = PyBuffer::<i32>::get(values) {
+        if b.dimensions() == 1 && b.item_count() == n {
+            return b.to_vec(values.py());
+        }
+    }
+    cast_into::<i32>(values, n)
+}
+
+/// (q rad, write mask, torque on) of the governor's `Targets` (or any object with them).
+fn governed(targets: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Option<Vec<bool>>, bool)> {
+    let q: Vec<f64> = targets.getattr("q")?.extract()?;
+    let mask = targets.getattr("write_mask")?;
+    let mask = if mask.is_none() {
+        None
+    } else {
+        Some(cast_into::<bool>(&mask, q.len())?)
+    };
+    Ok((q, mask, targets.getattr("torque_on")?.extract()?))
 }
 
 #[pymethods]
@@ -382,6 +523,7 @@ impl BusMaster {
             sim,
             make_event,
             hw_out: None,
+            joints: None,
         })
     }
 
@@ -428,7 +570,7 @@ impl BusMaster {
         mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<CycleReport> {
         let n = self.inner.ids.len();
-        let goals = goals_raw.map(|g| cast_into::<i32>(g, n)).transpose()?;
+        let goals = goals_raw.map(|g| goals_into(g, n)).transpose()?;
         let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
         let r = self.run(py, |m, l| {
             m.cycle(l, now, goals.as_deref(), mask.as_deref())
@@ -446,7 +588,7 @@ impl BusMaster {
         now: f64,
     ) -> PyResult<()> {
         let n = self.inner.ids.len();
-        let goals = cast_into::<i32>(goals_raw, n)?;
+        let goals = goals_into(goals_raw, n)?;
         let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
         self.run(py, |m, l| m.write_goals(l, &goals, mask.as_deref(), now))
     }
@@ -527,6 +669,134 @@ impl BusMaster {
         Ok(out)
     }
 
+    /// The joints of the servos, in the same order: `names`, and per joint the zero offset
+    /// (counts), direction (1 or -1) and raw position limits (counts); `rad_per_count` rad
+    /// per position count, `rad_s_per_unit` rad/s per Present Velocity unit. Needed by the
+    /// joint-unit methods (`step`, `apply`, `read_joints`, `write_positions`, `to_raw`,
+    /// `torque_all`); torque is taken to be off until switched.
+    #[allow(clippy::too_many_arguments)]
+    fn set_joints(
+        &mut self,
+        names: Bound<'_, PyTuple>,
+        zero_raw: Vec<i64>,
+        direction: Vec<i64>,
+        raw_lo: Vec<i64>,
+        raw_hi: Vec<i64>,
+        rad_per_count: f64,
+        rad_s_per_unit: f64,
+    ) -> PyResult<()> {
+        let map = JointMap::new(
+            &zero_raw,
+            &direction,
+            &raw_lo,
+            &raw_hi,
+            rad_per_count,
+            rad_s_per_unit,
+        )
+        .map_err(PyValueError::new_err)?;
+        let n = self.inner.ids.len();
+        if map.len() != n || names.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{} names and {} joints for {n} servos",
+                names.len(),
+                map.len()
+            )));
+        }
+        self.joints = Some((names.unbind(), Drive::new(map)));
+        Ok(())
+    }
+
+    /// Goals in counts for angles `q` (n,) rad: ((n,) int32 rounded and clamped into each
+    /// joint's raw limits, (n,) bool finite); a non-finite angle's count is 0 (refused).
+    fn to_raw<'py>(&self, py: Python<'py>, q: Vec<f64>) -> PyResult<RawGoals<'py>> {
+        let (_, d) = self.joints()?;
+        let n = d.map.len();
+        if q.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "{} positions for {n} joints",
+                q.len()
+            )));
+        }
+        let (mut raw, mut ok) = (vec![0; n], vec![false; n]);
+        d.map.to_raw(&q, &mut raw, &mut ok);
+        Ok((PyArray1::from_vec(py, raw), PyArray1::from_vec(py, ok)))
+    }
+
+    /// Sync write the goals of angles `q` (n,) rad where `mask` (n,) bool, finite and not
+    /// blocked, clamped into the raw limits, from `now` (s). Non-finite angles are counted
+    /// (`refused_goals`).
+    fn write_positions(
+        &mut self,
+        py: Python<'_>,
+        q: Vec<f64>,
+        mask: Option<&Bound<'_, PyAny>>,
+        now: f64,
+    ) -> PyResult<()> {
+        let mask = mask.map(|m| cast_into::<bool>(m, q.len())).transpose()?;
+        self.drive(py, |d, m, l| {
+            d.write_positions(m, l, &q, mask.as_deref(), now)
+        })
+    }
+
+    /// Torque on (every servo not blocked) or off (all) by one sync write, from `now` (s).
+    fn torque_all(&mut self, py: Python<'_>, on: bool, now: f64) -> PyResult<()> {
+        self.drive(py, |d, m, l| d.torque_all(m, l, on, now))
+    }
+
+    /// The governor's output `targets` (its `q` (n,) rad, `write_mask` (n,) bool or None,
+    /// `torque_on`), from `now` (s): `torque_on` False switches torque off (once) and writes
+    /// nothing; else `write_positions(q, write_mask)`, then torque on if it was off.
+    fn apply(&mut self, py: Python<'_>, now: f64, targets: &Bound<'_, PyAny>) -> PyResult<()> {
+        let (q, mask, on) = governed(targets)?;
+        self.drive(py, |d, m, l| d.apply(m, l, &q, mask.as_deref(), on, now))
+    }
+
+    /// Sync read every servo from `now` (s): the state in joint units, faults in `events`.
+    fn read_joints(&mut self, py: Python<'_>, now: f64) -> PyResult<ServoState> {
+        let r = self.drive(py, |d, m, l| d.read(m, l, now))?;
+        self.state(py, &r)
+    }
+
+    /// The executer backend's whole step, one call: `apply(now, targets)` then
+    /// `read_joints(now)`.
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        now: f64,
+        targets: &Bound<'_, PyAny>,
+    ) -> PyResult<ServoState> {
+        let (q, mask, on) = governed(targets)?;
+        let r = self.drive(py, |d, m, l| {
+            d.apply(m, l, &q, mask.as_deref(), on, now)?;
+            d.read(m, l, now)
+        })?;
+        self.state(py, &r)
+    }
+
+    /// Torque is on (as last switched by `torque_all`, `apply` or `step`).
+    #[getter]
+    fn torque_on(&self) -> bool {
+        self.joints.as_ref().is_some_and(|(_, d)| d.torque)
+    }
+
+    /// State reads in joint units (`read_joints`, `step`).
+    #[getter]
+    fn cycles(&self) -> u64 {
+        self.drive_counter(|d| d.cycles)
+    }
+
+    /// Those of `cycles` whose traffic took longer than one bus cycle.
+    #[getter]
+    fn overruns(&self) -> u64 {
+        self.drive_counter(|d| d.overruns)
+    }
+
+    /// Goal angles refused because they were not finite.
+    #[getter]
+    fn refused_goals(&self) -> u64 {
+        self.drive_counter(|d| d.refused)
+    }
+
     /// (n,) int64 latched Hardware Error Status per servo (-1: alert seen, bits unreadable).
     /// Read-only; the same array until an error is latched or cleared.
     fn hardware_errors<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
@@ -577,5 +847,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<SimLink>()?;
     m.add_class::<BusMaster>()?;
     m.add_class::<CycleReport>()?;
+    m.add_class::<ServoState>()?;
     Ok(())
 }
