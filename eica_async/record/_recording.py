@@ -43,6 +43,10 @@ ENCODING = "msgpack"
 JSON_PREFIX = "json/"
 # zstd level 1: half the compression time of level 3 (the mcap package's) for 2% more bytes
 ZSTD_LEVEL = 1
+#: the metadata's ``payloads``: the payloads are the msgspec codec's own bytes (decision
+#: 0161), so a replay compares them as they are; a recording without it (older encoders)
+#: has its outputs re-encoded first. Change it when the codec's bytes change.
+PAYLOADS = "msgspec-1"
 
 
 class RecordingError(EicaError):
@@ -212,7 +216,8 @@ def to_json(value: Any) -> Any:
 
 
 def base_metadata() -> dict[str, str]:
-    return {"eica_async": _version(), "python": platform.python_version()}
+    return {"eica_async": _version(), "python": platform.python_version(),
+            "payloads": PAYLOADS}
 
 
 def _version() -> str:

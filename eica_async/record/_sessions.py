@@ -28,7 +28,15 @@ from .._core.node import raise_if_refused
 from .._core.registry import ComponentRegistry
 from .._core.swarm import make_node, make_transport
 from ._follow import publish_ticks
-from ._recording import Collector, Entry, Recorder, RecordingError, decode_entries, read_entries
+from ._recording import (
+    PAYLOADS,
+    Collector,
+    Entry,
+    Recorder,
+    RecordingError,
+    decode_entries,
+    read_entries,
+)
 from ._replay import InputKeys, TopicDiff, diff, input_patterns, replay_config
 
 log = structlog.get_logger("eica.sessions")
@@ -147,9 +155,12 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
                     hint="the recorded run ended in an error; its outputs stop there")
     patterns = input_patterns(config, categories)
     keys = InputKeys(patterns)
+    recorded_in: list[Entry] = []
+    recorded_out: list[Entry] = []
+    for e in entries:
+        (recorded_in if e.key in keys else recorded_out).append(e)
     # Only the inputs are decoded: outputs are compared as bytes (MCAP's CRCs check them).
-    inputs = [(e.t_ns, e.key, m) for e, m in decode_entries(
-        [e for e in entries if e.key in keys], codec, str(path))]
+    inputs = [(e.t_ns, e.key, m) for e, m in decode_entries(recorded_in, codec, str(path))]
     if not inputs:
         raise RecordingError(f"{path}: no messages on the input topics {patterns}")
     cfg = replay_config(config, registry, inputs)
@@ -163,8 +174,10 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
     else:
         collector = await _run_followed(node, codec, speed, duration, clock_period_s, keys)
     collector.close()
-    recorded = canonical([e for e in entries if e.key not in keys], codec)
-    return Replayed(recorded, collector.entries, len(inputs), duration, meta)
+    # a recording of this codec's own bytes needs no re-encoding (most of the outputs' cost)
+    if meta.get("payloads") != PAYLOADS:
+        recorded_out = canonical(recorded_out, codec)
+    return Replayed(recorded_out, collector.entries, len(inputs), duration, meta)
 
 
 def canonical(entries: list[Entry], codec: Codec) -> list[Entry]:

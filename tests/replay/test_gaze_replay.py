@@ -14,6 +14,7 @@ from eica_async import ComponentRegistry, Node, SwarmConfig, load_config, make_n
 from eica_async.commands import build_parser
 from eica_async.record import RecordingError, read_entries, record
 from eica_async.record import _sessions as sessions_module
+from eica_async.record._recording import PAYLOADS
 
 from .conftest import ReplayThrough
 
@@ -138,5 +139,7 @@ def test_recording_is_valid_mcap_read_whole_with_crcs(gaze_recording: Path) -> N
     entries, meta = read_entries(gaze_recording)
     assert len(entries) == n
     assert meta["seed"] == "0" and meta["clock"] == "virtual"
+    # this codec's own bytes: a replay compares the outputs without re-encoding them
+    assert meta["payloads"] == PAYLOADS
     assert float(meta["duration_s"]) == SECONDS
     assert "[integrator]" in meta["config"]
