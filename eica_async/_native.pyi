@@ -1,7 +1,7 @@
 """Type stubs of the native core (Rust, native/src/py.rs)."""
 
-from collections.abc import Callable, Sequence
-from typing import Any, Self
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, Protocol, Self
 
 import numpy as np
 import numpy.typing as npt
@@ -336,6 +336,46 @@ def gaze_focus(position: _Vec3, direction: _Vec3, targets: list[_Vec3],
     """The gaze focus of a head at ``position`` m looking along ``direction`` among the
     scene points ``targets`` m (tolerance rad, distances m): (point m, target index or -1,
     angle rad or NaN)."""
+
+class GazeInference:
+    """Gaze-Map's line-of-sight estimate (native/src/attention.rs): the inverse eye-head
+    model of ``actors.gaze.attention`` (its ``GazeInference`` wraps this; parameters as
+    ``AttentionParams``, angles rad, times s, checked there; ``scales`` not empty)."""
+
+    def __init__(self, *, enabled: bool, head_share: float, eye_only_range: float,
+                 eye_range: float, min_move: float, settle_angle: float, settle_s: float,
+                 noise_exponent: float, confirm: bool, adapt: bool, scales: list[float],
+                 prior_scale: float, evidence_cap: float, evidence_half_life_s: float
+                 ) -> None: ...
+    def step(self, now: float, direction: _Vec3, noise: float) -> _Vec3:
+        """The estimated unit line of sight for the head's ``direction`` (any length) at
+        ``now`` s, given Human-Head's noise ratio ``noise`` (1: clean; NaN/inf count as 1);
+        all NaN, and the state unchanged, for a direction not finite or of length 0."""
+    def estimate(self, h: _Vec3) -> _Vec3:
+        """The unit ``h`` turned by the current eye offset times ``scale``."""
+    def evidence(self, now: float, direction: _Vec3, seen: _Vec3) -> None:
+        """A hand at the part seen along unit ``seen`` while the head looks along
+        ``direction``, at ``now`` s: each scale is scored by its angle to the part."""
+    @property
+    def resting(self) -> bool: ...
+    @property
+    def scale(self) -> float: ...
+    @property
+    def movements(self) -> int: ...
+    @property
+    def undone(self) -> int: ...
+
+class _Frame(Protocol):
+    @property
+    def positions(self) -> npt.NDArray[np.float32] | _F64: ...
+    @property
+    def valid(self) -> npt.NDArray[np.bool_]: ...
+
+def index_tips(frames: Iterable[_Frame], left: int, right: int, /) -> list[_Vec3]:
+    """The markers ``left`` and ``right`` (the index tips) of ``frames`` (``positions`` (M,
+    3) float32/float64 m, ``valid`` (M,) bool), each the mean of its valid samples in frame
+    order, m; a tip never seen is left out. ``ValueError`` naming the frame for arrays too
+    short or of another shape or dtype."""
 
 class SpectralVad:
     """Speaking's spectral voice-activity detector (native/src/speech.rs): ``window`` (n,)

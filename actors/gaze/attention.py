@@ -35,14 +35,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections import deque
 from typing import Any, ClassVar
 
 import numpy as np
 
 from eica_async import Topic
+from eica_async import native as _native
 
-from .errors import require
+from .errors import GazeInputError, require
 from .gazefocus import GazeFocus, gaze_focus
 from .messages import HeadPose, MarkerFrame, Vec3
 from .perception import GazeMapProcess, GazeMapProcessParams
@@ -133,134 +133,78 @@ class AttentionParams:
 
 
 class GazeInference:
-    """The estimate of the explainer's line of sight from his head's, step by step."""
+    """The estimate of the explainer's line of sight from his head's, step by step (the
+    model of the module doc; its state and arithmetic are the native core's,
+    native/src/attention.rs)."""
 
     def __init__(self, params: AttentionParams | None = None) -> None:
-        self.params = params or AttentionParams()
-        self._rest: np.ndarray | None = None  # where the head rested before this movement
-        self._moving = False
-        self._history: deque[tuple[float, np.ndarray]] = deque()
-        self._axis = np.zeros(3)  # the eyes' offset: a rotation about this unit axis ...
-        self._offset = 0.0  # ... by this angle (rad), applied to the head's line of sight
-        self.movements = 0
-        """count of head movements taken as gaze shifts"""
-        self.undone = 0
-        """count of movements undone by `confirm` (they ended where they began)"""
-        self._before: tuple[np.ndarray, float] = (self._axis, self._offset)
-        p = self.params
-        self._scores = np.zeros(len(p.scales))  # decayed sums of capped angles per scale
-        self._scores_t = math.nan
-        self.scale = p.prior_scale
-        """the scale of the offset in use (learnt from the hands when `adapt`)"""
+        self.params = p = params or AttentionParams()
+        self._native = _native.GazeInference(
+            enabled=p.enabled, head_share=p.head_share, eye_only_range=p.eye_only_range,
+            eye_range=p.eye_range, min_move=p.min_move, settle_angle=p.settle_angle,
+            settle_s=p.settle_s, noise_exponent=p.noise_exponent, confirm=p.confirm,
+            adapt=p.adapt, scales=[float(x) for x in p.scales], prior_scale=p.prior_scale,
+            evidence_cap=p.evidence_cap, evidence_half_life_s=p.evidence_half_life_s)
 
     def step(self, now: float, direction: Any, noise: float = 1.0) -> np.ndarray:
-        """The estimated unit line of sight for the head's `direction` (3,) at `now`;
-        `noise` is Human-Head's noise ratio (1: a clean fit)."""
-        h = _unit(np.asarray(direction, dtype=np.float64))
-        if not np.all(np.isfinite(h)):
-            return h
-        p = self.params
-        if not p.enabled:
-            return h
-        scale = max(1.0, noise if math.isfinite(noise) else 1.0) ** p.noise_exponent
-        min_move, settle = p.min_move * scale, p.settle_angle * scale
-        self._remember(now, h)
-        if self._rest is None:
-            self._rest = h
-        moved = _angle(self._rest, h)
-        if not self._moving and moved > min_move:
-            self._moving = True
-            self.movements += 1
-            self._before = (self._axis, self._offset)
-        if self._moving:
-            self._set_offset(self._rest, h)
-            if self._settled(settle):
-                self._moving = False
-                if p.confirm and moved <= min_move:
-                    self._axis, self._offset = self._before  # noise, not a gaze shift
-                    self.movements -= 1
-                    self.undone += 1
-                self._rest = h
-        elif self._settled(settle):
-            self._rest = h  # resting: follow the head's slow drift
-        return self.estimate(h)
+        """The estimated unit line of sight (3,) for the head's `direction` (3 numbers, any
+        length) at `now` s; `noise` is Human-Head's noise ratio (1: a clean fit). All NaN
+        for a direction that is not finite or of length 0 (the state is left as it was)."""
+        try:
+            est = self._native.step(now, direction, noise)
+        except (TypeError, ValueError):  # not a tuple of 3 floats: an array, or bad
+            est = self._native.step(now, _vec3(direction, "direction"), noise)
+        return np.array(est)
 
-    def estimate(self, h: np.ndarray) -> np.ndarray:
-        """The head's line of sight turned by the current eye offset (times `scale`)."""
-        if self._offset == 0.0 or self.scale == 0.0:
-            return h
-        return _rotate(h, self._axis, self._offset * self.scale)
+    def estimate(self, h: Any) -> np.ndarray:
+        """The unit line of sight `h` (3,) turned by the current eye offset (times `scale`)."""
+        return np.array(self._native.estimate(_vec3(h, "h")))
 
     @property
     def resting(self) -> bool:
         """Whether the head is between movements (its offset is settled)."""
-        return not self._moving
+        return self._native.resting
 
-    def evidence(self, now: float, direction: Any, seen: np.ndarray) -> None:
-        """A hand points at a part seen along unit `seen` from the head while the head's line
-        of sight is `direction`: score each scale of the offset by its angle to the part."""
-        p = self.params
-        if not (p.enabled and p.adapt) or self._moving:
-            return
-        h = _unit(np.asarray(direction, dtype=np.float64))
-        if not (np.all(np.isfinite(h)) and np.all(np.isfinite(seen))):
-            return
-        if not math.isnan(self._scores_t):
-            self._scores *= 0.5 ** (max(0.0, now - self._scores_t) / p.evidence_half_life_s)
-        self._scores_t = now
-        for k, x in enumerate(p.scales):
-            d = h if self._offset == 0.0 or x == 0.0 else _rotate(h, self._axis,
-                                                                   self._offset * x)
-            self._scores[k] += min(_angle(d, seen), p.evidence_cap)
-        self.scale = float(p.scales[int(np.argmin(self._scores))])
+    @property
+    def movements(self) -> int:
+        """How many head movements were taken as gaze shifts."""
+        return self._native.movements
 
-    def _set_offset(self, start: np.ndarray, h: np.ndarray) -> None:
-        p = self.params
-        turn = _angle(start, h)
-        axis = _cross(start, h)
-        norm = _norm(axis)
-        if norm < 1e-9:
-            return
-        self._axis = axis / norm
-        self._offset = min(p.shift_for(turn) - turn, p.eye_range)
+    @property
+    def undone(self) -> int:
+        """How many movements `confirm` undid (they ended where they began)."""
+        return self._native.undone
 
-    def _remember(self, now: float, h: np.ndarray) -> None:
-        hist = self._history
-        hist.append((now, h))
-        while len(hist) > 2 and now - hist[1][0] >= self.params.settle_s:
-            hist.popleft()
+    @property
+    def scale(self) -> float:
+        """The scale of the offset in use (learnt from the hands when `adapt`)."""
+        return self._native.scale
 
-    def _settled(self, settle_angle: float) -> bool:
-        hist = self._history
-        if hist[-1][0] - hist[0][0] < self.params.settle_s:
-            return False
-        return _angle(hist[0][1], hist[-1][1]) < settle_angle
+    def evidence(self, now: float, direction: Any, seen: Any) -> None:
+        """A hand points at a part seen along unit `seen` (3,) from the head while the head's
+        line of sight is `direction` (3,): score each scale of the offset by its angle to the
+        part (ignored while the head moves, or for inputs that are not finite)."""
+        self._native.evidence(now, _vec3(direction, "direction"), _vec3(seen, "seen"))
+
+
+def _vec3(v: Any, what: str) -> Vec:
+    """`v` as 3 floats; GazeInputError for anything else."""
+    if type(v) is tuple and len(v) == 3:
+        return v  # type: ignore[return-value]
+    try:
+        x, y, z = np.asarray(v, dtype=np.float64).reshape(3).tolist()
+    except (TypeError, ValueError):
+        raise GazeInputError(f"{what}: expected 3 numbers, got {v!r}") from None
+    return (x, y, z)
 
 
 def index_tips(frames: list[MarkerFrame]) -> list[Vec]:
-    """The index tips seen in `frames`, each the mean of its valid samples."""
-    # plain floats, summed in frame order as np.mean(axis=0) does (the same bits): numpy's
-    # per-call overhead on 2 rows of ~23 frames was a third of Gaze-Map's step
-    sums: list[list[float] | None] = [None, None]
-    counts = [0, 0]
-    for f in frames:
-        ok = f.valid[L_INDEX:R_INDEX + 1].tolist()
-        if not (ok[0] or ok[1]):
-            continue
-        rows = f.positions[L_INDEX:R_INDEX + 1].tolist()
-        for k in (0, 1):
-            if ok[k]:
-                x, y, z = rows[k]
-                acc = sums[k]
-                if acc is None:
-                    sums[k] = [x, y, z]
-                else:
-                    acc[0] += x
-                    acc[1] += y
-                    acc[2] += z
-                counts[k] += 1
-    return [(acc[0] / n, acc[1] / n, acc[2] / n)
-            for acc, n in zip(sums, counts, strict=True) if acc is not None]
+    """The index tips seen in `frames`, each the mean of its valid samples (m), in frame
+    order; GazeInputError for a frame whose arrays are too short or misshapen."""
+    try:
+        return _native.index_tips(frames, L_INDEX, R_INDEX)
+    except ValueError as exc:
+        raise GazeInputError(str(exc)) from None
 
 
 def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
@@ -375,15 +319,15 @@ class AttentionMapProcess(GazeMapProcess):
         if pointed >= 0:
             seen = np.asarray(parts[pointed], dtype=np.float64) - np.asarray(human.position)
             self.inference.evidence(now, human.direction, _unit(seen))
-        if np.all(np.isfinite(est)):
-            e: Vec3 = (float(est[0]), float(est[1]), float(est[2]))
-            self.ctx.bus.publish(self._gaze_key, HeadPose(self.now, human.position, e, True))
+        x, y, z = est.tolist()
+        if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+            self.ctx.bus.publish(self._gaze_key,
+                                 HeadPose(self.now, human.position, (x, y, z), True))
         return attended_focus(human.position, est, targets, len(parts), pointed,
                               p.attention, p.focus, human.direction)
 
 
-# The helpers below are 3-vector arithmetic in plain floats: numpy's per-call overhead on
-# a 3-array (np.cross alone ~10 us) was most of Gaze-Map's step (docs/decisions/0211).
+# The arc search's 3-vector arithmetic, in plain floats (docs/decisions/0211).
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -407,14 +351,3 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ax, ay, az = a.tolist()
     bx, by, bz = b.tolist()
     return np.array((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx))
-
-
-def _rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
-    """Rodrigues: v turned by `angle` about unit `axis`."""
-    c, s = math.cos(angle), math.sin(angle)
-    vx, vy, vz = v.tolist()
-    kx, ky, kz = axis.tolist()
-    d, q = kx * vx + ky * vy + kz * vz, 1 - c  # numpy's order: ((k * d) * q)
-    return np.array((vx * c + (ky * vz - kz * vy) * s + kx * d * q,
-                     vy * c + (kz * vx - kx * vz) * s + ky * d * q,
-                     vz * c + (kx * vy - ky * vx) * s + kz * d * q))

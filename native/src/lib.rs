@@ -5,6 +5,7 @@
 //! and a thin PyO3 wrapper in `py`, which turns Rust errors into Python exceptions.
 //! Nothing here may panic across the FFI boundary: wrappers return `PyResult`.
 
+pub mod attention;
 pub mod crc16;
 pub mod dynamixel;
 pub mod gazemap;

@@ -24,6 +24,8 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gaze_focus, m)?)?;
     m.add_class::<PySpectralVad>()?;
     m.add_function(wrap_pyfunction!(polar_rotation, m)?)?;
+    m.add_class::<PyGazeInference>()?;
+    m.add_function(wrap_pyfunction!(index_tips, m)?)?;
     Ok(())
 }
 
@@ -504,6 +506,178 @@ fn gaze_focus(
     );
     let point = (f.point[0], f.point[1], f.point[2]);
     (point, f.target.map_or(-1, |k| k as i64), f.angle)
+}
+
+// --- Gaze-Map's line-of-sight estimate (native/src/attention.rs) ------------------------
+
+/// The inverse eye-head model (`actors.gaze.attention.GazeInference` is its Python face;
+/// `AttentionParams` checks the numbers: angles rad, times s).
+#[pyclass(name = "GazeInference", module = "eica_async._native")]
+struct PyGazeInference {
+    inner: crate::attention::Inference,
+}
+
+fn v3(v: Vec3) -> [f64; 3] {
+    [v.0, v.1, v.2]
+}
+
+fn t3(v: [f64; 3]) -> Vec3 {
+    (v[0], v[1], v[2])
+}
+
+#[pymethods]
+impl PyGazeInference {
+    #[new]
+    #[pyo3(signature = (*, enabled, head_share, eye_only_range, eye_range, min_move,
+                        settle_angle, settle_s, noise_exponent, confirm, adapt, scales,
+                        prior_scale, evidence_cap, evidence_half_life_s))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        enabled: bool,
+        head_share: f64,
+        eye_only_range: f64,
+        eye_range: f64,
+        min_move: f64,
+        settle_angle: f64,
+        settle_s: f64,
+        noise_exponent: f64,
+        confirm: bool,
+        adapt: bool,
+        scales: Vec<f64>,
+        prior_scale: f64,
+        evidence_cap: f64,
+        evidence_half_life_s: f64,
+    ) -> PyResult<Self> {
+        if scales.is_empty() {
+            return Err(PyValueError::new_err(
+                "scales: expected one or more numbers",
+            ));
+        }
+        let params = crate::attention::InferenceParams {
+            enabled,
+            head_share,
+            eye_only_range,
+            eye_range,
+            min_move,
+            settle_angle,
+            settle_s,
+            noise_exponent,
+            confirm,
+            adapt,
+            scales,
+            prior_scale,
+            evidence_cap,
+            evidence_half_life_s,
+        };
+        Ok(PyGazeInference {
+            inner: crate::attention::Inference::new(params),
+        })
+    }
+
+    /// The estimated unit line of sight for the head's `direction` at `now` s, given
+    /// Human-Head's noise ratio `noise`; all NaN for a direction that is not finite.
+    fn step(&mut self, now: f64, direction: Vec3, noise: f64) -> Vec3 {
+        t3(self.inner.step(now, &v3(direction), noise))
+    }
+
+    /// The unit `h` turned by the current offset times `scale`.
+    fn estimate(&self, h: Vec3) -> Vec3 {
+        t3(self.inner.estimate(&v3(h)))
+    }
+
+    /// A hand at the part seen along unit `seen` while the head looks along `direction`.
+    fn evidence(&mut self, now: f64, direction: Vec3, seen: Vec3) {
+        self.inner.evidence(now, &v3(direction), &v3(seen));
+    }
+
+    #[getter]
+    fn resting(&self) -> bool {
+        self.inner.resting()
+    }
+
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.inner.scale
+    }
+
+    #[getter]
+    fn movements(&self) -> i64 {
+        self.inner.movements
+    }
+
+    #[getter]
+    fn undone(&self) -> i64 {
+        self.inner.undone
+    }
+}
+
+/// One marker of a frame: row `i` of its `positions` (M, 3) float32/float64, m, and
+/// `valid[i]`; a ValueError naming frame `k` when the arrays are too short or misshapen.
+fn marker(
+    positions: &Coords<'_>,
+    valid: &Bound<'_, PyArray1<bool>>,
+    i: usize,
+    k: usize,
+) -> PyResult<Option<[f64; 3]>> {
+    let shape = match positions {
+        Coords::F32(a) => a.shape().to_vec(),
+        Coords::F64(a) => a.shape().to_vec(),
+    };
+    if shape.len() != 2 || shape[1] != 3 || shape[0] <= i {
+        return Err(PyValueError::new_err(format!(
+            "frames[{k}].positions: expected shape (M > {i}, 3), got {shape:?}"
+        )));
+    }
+    match valid.get_owned([i]) {
+        Some(true) => {}
+        Some(false) => return Ok(None),
+        None => {
+            return Err(PyValueError::new_err(format!(
+                "frames[{k}].valid: expected shape ({},), got {:?}",
+                shape[0],
+                valid.shape()
+            )))
+        }
+    }
+    let row = |c: usize| match positions {
+        Coords::F32(a) => a.get_owned([i, c]).map(f64::from),
+        Coords::F64(a) => a.get_owned([i, c]),
+    };
+    match (row(0), row(1), row(2)) {
+        (Some(x), Some(y), Some(z)) => Ok(Some([x, y, z])),
+        _ => Err(PyValueError::new_err(format!(
+            "frames[{k}].positions: row {i} unreadable"
+        ))),
+    }
+}
+
+/// The index tips (markers `left` and `right`) seen in `frames` (objects with `positions`
+/// (M, 3) float32/float64, m, and `valid` (M,) bool), each the mean of its valid samples
+/// in frame order: ``[(x, y, z), ...]`` m, left then right, leaving out a tip never seen.
+#[pyfunction]
+#[pyo3(signature = (frames, left, right, /))]
+fn index_tips(frames: &Bound<'_, PyAny>, left: usize, right: usize) -> PyResult<Vec<Vec3>> {
+    let py = frames.py();
+    let (pos_name, valid_name) = (pyo3::intern!(py, "positions"), pyo3::intern!(py, "valid"));
+    let mut sums = crate::attention::TipSums::default();
+    for (k, frame) in frames.try_iter()?.enumerate() {
+        let frame = frame?;
+        let positions: Coords<'_> = frame.getattr(pos_name)?.extract().map_err(|_| {
+            PyValueError::new_err(format!(
+                "frames[{k}].positions: expected a float32 or float64 array of shape (M, 3)"
+            ))
+        })?;
+        let valid = frame.getattr(valid_name)?;
+        let valid = valid.cast::<PyArray1<bool>>().map_err(|_| {
+            PyValueError::new_err(format!("frames[{k}].valid: expected a bool array (M,)"))
+        })?;
+        for (slot, i) in [left, right].into_iter().enumerate() {
+            if let Some(row) = marker(&positions, valid, i, k)? {
+                sums.add(slot, row);
+            }
+        }
+    }
+    Ok(sums.means().into_iter().map(t3).collect())
 }
 
 // --- Speaking's spectral detector (native/src/speech.rs) ---------------------------------

@@ -1,13 +1,26 @@
-"""The NumPy 3-vector helpers and index-tip mean of ``actors/gaze/attention.py`` as they were
-before they became plain floats (main at bd63f42), kept as the test oracle."""
+"""The test oracles of ``actors/gaze/attention.py``: its NumPy 3-vector helpers and index-tip
+mean as they were before they became plain floats (main at bd63f42), and `GazeInference` in
+plain Python as it was before it moved into the native core (main at 9989772,
+docs/decisions/0212), with the plain-float Rodrigues rotation it used."""
 
 from __future__ import annotations
 
 import math
+from collections import deque
+from typing import Any
 
 import numpy as np
 
-from actors.gaze.attention import L_INDEX, R_INDEX, Vec
+from actors.gaze.attention import (
+    L_INDEX,
+    R_INDEX,
+    AttentionParams,
+    Vec,
+    _angle,
+    _cross,
+    _norm,
+    _unit,
+)
 from actors.gaze.messages import MarkerFrame
 
 
@@ -41,3 +54,111 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def rotate(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     return np.asarray(v * c + np.cross(axis, v) * s + axis * float(np.dot(axis, v)) * (1 - c))
+
+
+def rotate_floats(v: np.ndarray, axis: np.ndarray, angle: float) -> np.ndarray:
+    """Rodrigues in plain floats, in numpy's order of operations: v turned by `angle` about
+    unit `axis`."""
+    c, s = math.cos(angle), math.sin(angle)
+    vx, vy, vz = v.tolist()
+    kx, ky, kz = axis.tolist()
+    d, q = kx * vx + ky * vy + kz * vz, 1 - c  # numpy's order: ((k * d) * q)
+    return np.array((vx * c + (ky * vz - kz * vy) * s + kx * d * q,
+                     vy * c + (kz * vx - kx * vz) * s + ky * d * q,
+                     vz * c + (kx * vy - ky * vx) * s + kz * d * q))
+
+
+class GazeInference:
+    """The estimate of the explainer's line of sight from his head's, step by step."""
+
+    def __init__(self, params: AttentionParams | None = None) -> None:
+        self.params = params or AttentionParams()
+        self._rest: np.ndarray | None = None  # where the head rested before this movement
+        self._moving = False
+        self._history: deque[tuple[float, np.ndarray]] = deque()
+        self._axis = np.zeros(3)  # the eyes' offset: a rotation about this unit axis ...
+        self._offset = 0.0  # ... by this angle (rad), applied to the head's line of sight
+        self.movements = 0
+        self.undone = 0
+        self._before: tuple[np.ndarray, float] = (self._axis, self._offset)
+        p = self.params
+        self._scores = np.zeros(len(p.scales))  # decayed sums of capped angles per scale
+        self._scores_t = math.nan
+        self.scale = p.prior_scale
+
+    def step(self, now: float, direction: Any, noise: float = 1.0) -> np.ndarray:
+        h = _unit(np.asarray(direction, dtype=np.float64))
+        if not np.all(np.isfinite(h)):
+            return h
+        p = self.params
+        if not p.enabled:
+            return h
+        scale = max(1.0, noise if math.isfinite(noise) else 1.0) ** p.noise_exponent
+        min_move, settle = p.min_move * scale, p.settle_angle * scale
+        self._remember(now, h)
+        if self._rest is None:
+            self._rest = h
+        moved = _angle(self._rest, h)
+        if not self._moving and moved > min_move:
+            self._moving = True
+            self.movements += 1
+            self._before = (self._axis, self._offset)
+        if self._moving:
+            self._set_offset(self._rest, h)
+            if self._settled(settle):
+                self._moving = False
+                if p.confirm and moved <= min_move:
+                    self._axis, self._offset = self._before  # noise, not a gaze shift
+                    self.movements -= 1
+                    self.undone += 1
+                self._rest = h
+        elif self._settled(settle):
+            self._rest = h  # resting: follow the head's slow drift
+        return self.estimate(h)
+
+    def estimate(self, h: np.ndarray) -> np.ndarray:
+        if self._offset == 0.0 or self.scale == 0.0:
+            return h
+        return rotate_floats(h, self._axis, self._offset * self.scale)
+
+    @property
+    def resting(self) -> bool:
+        return not self._moving
+
+    def evidence(self, now: float, direction: Any, seen: np.ndarray) -> None:
+        p = self.params
+        if not (p.enabled and p.adapt) or self._moving:
+            return
+        h = _unit(np.asarray(direction, dtype=np.float64))
+        if not (np.all(np.isfinite(h)) and np.all(np.isfinite(seen))):
+            return
+        if not math.isnan(self._scores_t):
+            self._scores *= 0.5 ** (max(0.0, now - self._scores_t) / p.evidence_half_life_s)
+        self._scores_t = now
+        for k, x in enumerate(p.scales):
+            d = h if self._offset == 0.0 or x == 0.0 else rotate_floats(h, self._axis,
+                                                                         self._offset * x)
+            self._scores[k] += min(_angle(d, seen), p.evidence_cap)
+        self.scale = float(p.scales[int(np.argmin(self._scores))])
+
+    def _set_offset(self, start: np.ndarray, h: np.ndarray) -> None:
+        p = self.params
+        turn = _angle(start, h)
+        axis = _cross(start, h)
+        norm = _norm(axis)
+        if norm < 1e-9:
+            return
+        self._axis = axis / norm
+        self._offset = min(p.shift_for(turn) - turn, p.eye_range)
+
+    def _remember(self, now: float, h: np.ndarray) -> None:
+        hist = self._history
+        hist.append((now, h))
+        while len(hist) > 2 and now - hist[1][0] >= self.params.settle_s:
+            hist.popleft()
+
+    def _settled(self, settle_angle: float) -> bool:
+        hist = self._history
+        if hist[-1][0] - hist[0][0] < self.params.settle_s:
+            return False
+        return _angle(hist[0][1], hist[-1][1]) < settle_angle

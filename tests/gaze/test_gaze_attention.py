@@ -16,6 +16,7 @@ from actors.gaze.gazefocus import GazeFocusParams
 from actors.scenario.generator import FORWARD, LEFT, head_keys
 from actors.scenario.motion import direction_from, min_jerk, yaw_pitch
 from eica_async import InvalidParameter
+from tests.gaze import oracle_attention
 
 HEAD = np.array([1.0, 0.0, 1.6])
 PARTS = [(0.62, 0.30, 0.83), (0.62, 0.45, 0.83), (0.62, 0.60, 0.83), (0.45, 0.40, 0.85),
@@ -230,7 +231,7 @@ def test_a_snapped_focus_is_the_part_itself() -> None:
     to = np.asarray(PARTS[1]) - HEAD
     to /= np.linalg.norm(to)
     axis = np.cross(to, [0.0, 0.0, 1.0])
-    d = attention._rotate(to, axis / np.linalg.norm(axis), math.radians(3.0))
+    d = oracle_attention.rotate_floats(to, axis / np.linalg.norm(axis), math.radians(3.0))
     plain = attended_focus(HEAD, d, TARGETS, ROBOT, -1, MODEL, FOCUS)
     snapped = attended_focus(HEAD, d, TARGETS, ROBOT, -1,
                              dataclasses.replace(MODEL, snap=True), FOCUS)

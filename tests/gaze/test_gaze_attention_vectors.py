@@ -69,18 +69,18 @@ def test_rotate_is_rodrigues_as_numpy_did_it(v: np.ndarray, axis: np.ndarray, an
     with np.errstate(invalid="ignore", over="ignore"):
         k = oracle.unit(axis)
         if math.isinf(ang):  # math.cos(inf) raises in both; the callers pass finite angles
-            for rot in (oracle.rotate, attention._rotate):
+            for rot in (oracle.rotate, oracle.rotate_floats):
                 with pytest.raises(ValueError, match="math domain error"):
                     rot(v, k, ang)
             return
         want = oracle.rotate(v, k, ang)
-        got = attention._rotate(v, k, ang)
+        got = oracle.rotate_floats(v, k, ang)
     scale = 1.0 + float(np.abs(v).max()) if np.isfinite(v).all() else 1.0
     assert got.shape == (3,) and _close(got / scale, want / scale)
 
 
 def test_rotate_turns_a_vector_about_an_axis() -> None:
-    got = attention._rotate(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), math.pi / 2)
+    got = oracle.rotate_floats(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), math.pi / 2)
     assert np.allclose(got, [0.0, 1.0, 0.0], atol=1e-15)
     zero = attention._unit(np.zeros(3))
     assert np.isnan(zero).all()

@@ -1,0 +1,403 @@
+//! The inverse eye-head model of `actors/gaze/attention.py` (docs/decisions/0110, 0212):
+//! the explainer's line of sight estimated from his head's, step by step, and the index
+//! tips of the marker frames between two steps.
+//!
+//! The arithmetic is the Python's, operation for operation and in the same order (Python's
+//! `min`/`max` with NaN, numpy's first-of-equals `argmin`, `pow` for `**`), so a replay
+//! gives the same bits as the plain-Python version kept as the test oracle
+//! (`tests/gaze/oracle_attention.py`).
+
+use std::collections::VecDeque;
+
+pub type V3 = [f64; 3];
+
+const NAN3: V3 = [f64::NAN; 3];
+
+/// Python's `min(a, b)`: `a` unless `b < a` (so a NaN `b` gives `a`, a NaN `a` stays).
+fn py_min(a: f64, b: f64) -> f64 {
+    if b < a {
+        b
+    } else {
+        a
+    }
+}
+
+/// Python's `max(a, b)`: `a` unless `b > a`.
+fn py_max(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+fn finite(v: &V3) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+/// `v` over its length; all NaN when the length is 0 or not a number.
+pub fn unit(v: &V3) -> V3 {
+    let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    if n > 0.0 {
+        [v[0] / n, v[1] / n, v[2] / n]
+    } else {
+        NAN3
+    }
+}
+
+fn norm(v: &V3) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// The angle (rad) between unit vectors `a` and `b`, the dot product clipped to [-1, 1].
+pub fn angle(a: &V3, b: &V3) -> f64 {
+    py_min(1.0, py_max(-1.0, a[0] * b[0] + a[1] * b[1] + a[2] * b[2])).acos()
+}
+
+fn cross(a: &V3, b: &V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// Rodrigues: `v` turned by `angle` (rad) about unit `k`, in numpy's order of operations.
+pub fn rotate(v: &V3, k: &V3, angle: f64) -> V3 {
+    let (c, s) = (angle.cos(), angle.sin());
+    let d = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+    let q = 1.0 - c;
+    [
+        v[0] * c + (k[1] * v[2] - k[2] * v[1]) * s + k[0] * d * q,
+        v[1] * c + (k[2] * v[0] - k[0] * v[2]) * s + k[1] * d * q,
+        v[2] * c + (k[0] * v[1] - k[1] * v[0]) * s + k[2] * d * q,
+    ]
+}
+
+/// `AttentionParams`' numbers (angles in rad, times in s); checked by the Python class.
+#[derive(Clone, Debug)]
+pub struct InferenceParams {
+    pub enabled: bool,
+    pub head_share: f64,
+    pub eye_only_range: f64,
+    pub eye_range: f64,
+    pub min_move: f64,
+    pub settle_angle: f64,
+    pub settle_s: f64,
+    pub noise_exponent: f64,
+    pub confirm: bool,
+    pub adapt: bool,
+    pub scales: Vec<f64>,
+    pub prior_scale: f64,
+    pub evidence_cap: f64,
+    pub evidence_half_life_s: f64,
+}
+
+impl InferenceParams {
+    /// The gaze shift (rad) that makes the head turn `head_turn` (rad).
+    fn shift_for(&self, head_turn: f64) -> f64 {
+        head_turn / self.head_share + self.eye_only_range
+    }
+}
+
+/// `GazeInference`'s state: the movement segmentation, the eyes' offset, the hands' scores.
+#[derive(Clone, Debug)]
+pub struct Inference {
+    pub params: InferenceParams,
+    rest: Option<V3>,
+    moving: bool,
+    history: VecDeque<(f64, V3)>,
+    axis: V3,
+    offset: f64,
+    before: (V3, f64),
+    scores: Vec<f64>,
+    scores_t: f64,
+    pub scale: f64,
+    pub movements: i64,
+    pub undone: i64,
+}
+
+impl Inference {
+    pub fn new(params: InferenceParams) -> Self {
+        let n = params.scales.len();
+        let scale = params.prior_scale;
+        Inference {
+            params,
+            rest: None,
+            moving: false,
+            history: VecDeque::new(),
+            axis: [0.0; 3],
+            offset: 0.0,
+            before: ([0.0; 3], 0.0),
+            scores: vec![0.0; n],
+            scores_t: f64::NAN,
+            scale,
+            movements: 0,
+            undone: 0,
+        }
+    }
+
+    pub fn resting(&self) -> bool {
+        !self.moving
+    }
+
+    /// The estimated unit line of sight for the head's `direction` at `now` (s); `noise` is
+    /// Human-Head's noise ratio (1: a clean fit). A direction that is not finite (or of
+    /// length 0) gives all NaN and changes nothing.
+    pub fn step(&mut self, now: f64, direction: &V3, noise: f64) -> V3 {
+        let h = unit(direction);
+        if !finite(&h) || !self.params.enabled {
+            return h;
+        }
+        let p = &self.params;
+        let ratio = py_max(1.0, if noise.is_finite() { noise } else { 1.0 });
+        let scale = ratio.powf(p.noise_exponent);
+        let (min_move, settle) = (p.min_move * scale, p.settle_angle * scale);
+        let confirm = p.confirm;
+        self.remember(now, h);
+        let rest = *self.rest.get_or_insert(h);
+        let moved = angle(&rest, &h);
+        if !self.moving && moved > min_move {
+            self.moving = true;
+            self.movements += 1;
+            self.before = (self.axis, self.offset);
+        }
+        if self.moving {
+            self.set_offset(&rest, &h);
+            if self.settled(settle) {
+                self.moving = false;
+                if confirm && moved <= min_move {
+                    // noise, not a gaze shift
+                    (self.axis, self.offset) = self.before;
+                    self.movements -= 1;
+                    self.undone += 1;
+                }
+                self.rest = Some(h);
+            }
+        } else if self.settled(settle) {
+            self.rest = Some(h); // resting: follow the head's slow drift
+        }
+        self.estimate(&h)
+    }
+
+    /// The head's line of sight `h` (unit) turned by the current eye offset times `scale`.
+    pub fn estimate(&self, h: &V3) -> V3 {
+        if self.offset == 0.0 || self.scale == 0.0 {
+            return *h;
+        }
+        rotate(h, &self.axis, self.offset * self.scale)
+    }
+
+    /// A hand points at a part seen along unit `seen` from the head while the head's line of
+    /// sight is `direction`: each scale of the offset is scored by its angle to the part.
+    pub fn evidence(&mut self, now: f64, direction: &V3, seen: &V3) {
+        let p = &self.params;
+        if !(p.enabled && p.adapt) || self.moving {
+            return;
+        }
+        let h = unit(direction);
+        if !(finite(&h) && finite(seen)) {
+            return;
+        }
+        if !self.scores_t.is_nan() {
+            let decay = 0.5f64.powf(py_max(0.0, now - self.scores_t) / p.evidence_half_life_s);
+            for s in self.scores.iter_mut() {
+                *s *= decay;
+            }
+        }
+        self.scores_t = now;
+        for (k, &x) in p.scales.iter().enumerate() {
+            let d = if self.offset == 0.0 || x == 0.0 {
+                h
+            } else {
+                rotate(&h, &self.axis, self.offset * x)
+            };
+            self.scores[k] += py_min(angle(&d, seen), p.evidence_cap);
+        }
+        if let Some(best) = argmin(&self.scores) {
+            self.scale = p.scales[best];
+        }
+    }
+
+    fn set_offset(&mut self, start: &V3, h: &V3) {
+        let turn = angle(start, h);
+        let axis = cross(start, h);
+        let n = norm(&axis);
+        if n < 1e-9 {
+            return;
+        }
+        self.axis = [axis[0] / n, axis[1] / n, axis[2] / n];
+        self.offset = py_min(self.params.shift_for(turn) - turn, self.params.eye_range);
+    }
+
+    fn remember(&mut self, now: f64, h: V3) {
+        let settle_s = self.params.settle_s;
+        let hist = &mut self.history;
+        hist.push_back((now, h));
+        while hist.len() > 2 && now - hist[1].0 >= settle_s {
+            hist.pop_front();
+        }
+    }
+
+    fn settled(&self, settle_angle: f64) -> bool {
+        let (first, last) = match (self.history.front(), self.history.back()) {
+            (Some(a), Some(b)) => (a, b),
+            _ => return false,
+        };
+        if last.0 - first.0 < self.params.settle_s {
+            return false;
+        }
+        angle(&first.1, &last.1) < settle_angle
+    }
+}
+
+/// numpy's `argmin`: the first least value, or the first NaN; None when empty.
+fn argmin(values: &[f64]) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (k, &v) in values.iter().enumerate() {
+        if v.is_nan() {
+            return Some(k);
+        }
+        match best {
+            Some(b) if values[b] <= v => {}
+            _ => best = Some(k),
+        }
+    }
+    best
+}
+
+/// Running sums of the index tips over frames: `add` each frame's two rows (left, right)
+/// with their validity, then `means`.
+#[derive(Default)]
+pub struct TipSums {
+    sums: [V3; 2],
+    counts: [u32; 2],
+}
+
+impl TipSums {
+    pub fn add(&mut self, k: usize, row: V3) {
+        let acc = &mut self.sums[k];
+        if self.counts[k] == 0 {
+            *acc = row;
+        } else {
+            acc[0] += row[0];
+            acc[1] += row[1];
+            acc[2] += row[2];
+        }
+        self.counts[k] += 1;
+    }
+
+    /// The mean of each tip seen at least once, left then right.
+    pub fn means(&self) -> Vec<V3> {
+        (0..2)
+            .filter(|&k| self.counts[k] > 0)
+            .map(|k| {
+                let n = f64::from(self.counts[k]);
+                let s = self.sums[k];
+                [s[0] / n, s[1] / n, s[2] / n]
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> InferenceParams {
+        InferenceParams {
+            enabled: true,
+            head_share: 0.6,
+            eye_only_range: 0.0,
+            eye_range: 40f64.to_radians(),
+            min_move: 4f64.to_radians(),
+            settle_angle: 1.5f64.to_radians(),
+            settle_s: 0.25,
+            noise_exponent: 0.0,
+            confirm: false,
+            adapt: true,
+            scales: vec![0.0, 0.5, 1.0],
+            prior_scale: 1.0,
+            evidence_cap: 20f64.to_radians(),
+            evidence_half_life_s: 60.0,
+        }
+    }
+
+    fn dir(yaw_deg: f64) -> V3 {
+        let y = yaw_deg.to_radians();
+        [y.cos(), y.sin(), 0.0]
+    }
+
+    #[test]
+    fn a_head_turn_is_the_tail_of_a_larger_gaze_shift() {
+        let mut inf = Inference::new(params());
+        let mut t = 0.0;
+        for _ in 0..20 {
+            inf.step(t, &dir(0.0), 1.0);
+            t += 0.02;
+        }
+        // turn the head 12 deg, then rest
+        let mut est = [0.0; 3];
+        for k in 0..=12 {
+            est = inf.step(t, &dir(k as f64), 1.0);
+            t += 0.02;
+        }
+        for _ in 0..30 {
+            est = inf.step(t, &dir(12.0), 1.0);
+            t += 0.02;
+        }
+        assert_eq!(inf.movements, 1);
+        assert!(inf.resting());
+        // 12 / 0.6 = 20 deg of gaze shift: the eyes 8 deg farther along
+        let yaw = est[1].atan2(est[0]).to_degrees();
+        assert!((yaw - 20.0).abs() < 1e-6, "{yaw}");
+    }
+
+    #[test]
+    fn bad_directions_give_nan_and_change_nothing() {
+        let mut inf = Inference::new(params());
+        for v in [[0.0; 3], [f64::NAN, 0.0, 1.0], [f64::INFINITY, 0.0, 0.0]] {
+            assert!(inf.step(0.0, &v, 1.0).iter().all(|x| x.is_nan()));
+        }
+        assert!(inf.history.is_empty() && inf.rest.is_none());
+        // a NaN or infinite noise ratio is a clean fit's
+        let e = inf.step(0.0, &[0.0, 0.0, 2.0], f64::NAN);
+        assert_eq!(e, [0.0, 0.0, 1.0]);
+        inf.step(0.1, &[0.0, 0.0, 1.0], f64::INFINITY);
+    }
+
+    #[test]
+    fn evidence_picks_the_scale_whose_estimate_is_on_the_part() {
+        let mut inf = Inference::new(params());
+        let mut t = 0.0;
+        for k in (0..=12).chain([12; 30]) {
+            inf.step(t, &dir(k as f64), 1.0);
+            t += 0.02;
+        }
+        // the part is where the head points: scale 0 is right
+        for _ in 0..5 {
+            inf.evidence(t, &dir(12.0), &dir(12.0));
+            t += 0.02;
+        }
+        assert_eq!(inf.scale, 0.0);
+        // non-finite evidence is ignored
+        inf.evidence(t, &dir(12.0), &[f64::NAN, 0.0, 0.0]);
+        assert_eq!(inf.scale, 0.0);
+    }
+
+    #[test]
+    fn argmin_is_numpys() {
+        assert_eq!(argmin(&[]), None);
+        assert_eq!(argmin(&[2.0, 1.0, 1.0]), Some(1));
+        assert_eq!(argmin(&[2.0, f64::NAN, 0.0]), Some(1));
+    }
+
+    #[test]
+    fn tip_sums_average_what_was_seen() {
+        let mut s = TipSums::default();
+        assert!(s.means().is_empty());
+        s.add(1, [1.0, 2.0, 3.0]);
+        s.add(1, [3.0, 2.0, 1.0]);
+        assert_eq!(s.means(), vec![[2.0, 2.0, 2.0]]);
+    }
+}

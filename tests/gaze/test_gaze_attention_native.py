@@ -1,0 +1,145 @@
+"""`GazeInference` (native/src/attention.rs) against its plain-Python oracle
+(tests/gaze/oracle_attention.py), step by step on random head motion: the same bits, the
+same movements, the same learnt scale; and bad inputs refused with GazeInputError."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from actors.gaze.attention import AttentionParams, GazeInference, index_tips
+from actors.gaze.errors import GazeInputError
+from actors.gaze.messages import MarkerFrame
+from tests.gaze import oracle_attention as oracle
+
+wild = st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -0.0, 1e300, -1e300, 1e-300])
+noise = st.one_of(st.floats(0.0, 10.0), wild)
+
+
+@st.composite
+def params(draw: Any) -> AttentionParams:
+    scales = draw(st.lists(st.sampled_from([0.0, 0.2, 0.5, 0.8, 1.0, 1.2, 2.0]), min_size=1,
+                           max_size=7))
+    return AttentionParams(
+        enabled=draw(st.booleans()) or draw(st.booleans()),
+        head_share=draw(st.floats(0.2, 1.0)),
+        eye_only_range=draw(st.sampled_from([0.0, math.radians(5.0)])),
+        eye_range=math.radians(draw(st.sampled_from([10.0, 40.0, 80.0]))),
+        min_move=math.radians(draw(st.sampled_from([0.0, 1.0, 4.0]))),
+        settle_angle=math.radians(draw(st.sampled_from([0.5, 1.5, 5.0]))),
+        settle_s=draw(st.sampled_from([0.02, 0.1, 0.25])),
+        noise_exponent=draw(st.sampled_from([0.0, 0.5, 1.0])),
+        confirm=draw(st.booleans()),
+        adapt=draw(st.booleans()),
+        scales=tuple(scales),
+        prior_scale=draw(st.sampled_from(scales)),
+        evidence_cap=math.radians(draw(st.sampled_from([5.0, 20.0]))),
+        evidence_half_life_s=draw(st.sampled_from([0.5, 60.0])))
+
+
+@st.composite
+def motion(draw: Any) -> list[tuple[float, Any, float, Any]]:
+    """(dt s, head direction, noise ratio, seen or None) per step: a head that rests, turns
+    and jumps, with now and then a direction or a noise that is not a number."""
+    out = []
+    yaw = pitch = 0.0
+    for _ in range(draw(st.integers(0, 120))):
+        kind = draw(st.sampled_from(["rest", "rest", "turn", "turn", "jump", "wild"]))
+        if kind == "turn":
+            yaw += math.radians(draw(st.floats(-6.0, 6.0)))
+            pitch += math.radians(draw(st.floats(-3.0, 3.0)))
+        elif kind == "jump":
+            yaw, pitch = draw(st.floats(-3.0, 3.0)), draw(st.floats(-1.5, 1.5))
+        length = draw(st.sampled_from([1.0, 1.0, 2.5, 1e-3]))
+        d: Any = (length * math.cos(pitch) * math.cos(yaw),
+                  length * math.cos(pitch) * math.sin(yaw), length * math.sin(pitch))
+        if kind == "wild":
+            d = tuple(draw(st.one_of(wild, st.floats(-1.0, 1.0))) for _ in range(3))
+        if draw(st.booleans()):
+            with np.errstate(over="ignore"):  # 1e300 is inf in float32
+                d = np.asarray(d, dtype=draw(st.sampled_from([np.float64, np.float32])))
+        seen = None
+        if draw(st.integers(0, 3)) == 0:
+            s = np.array([math.cos(yaw + 0.1), math.sin(yaw + 0.1), math.sin(pitch)])
+            seen = s / np.linalg.norm(s) if draw(st.booleans()) else np.array(
+                [draw(wild), 0.0, 1.0])
+        dt = draw(st.sampled_from([0.0, 0.02, 0.02, 0.05, 0.3]))
+        out.append((dt, d, draw(noise), seen))
+    return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    x, y = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    return x.shape == y.shape == (3,) and bool(np.all((x == y) | (np.isnan(x) & np.isnan(y))))
+
+
+@settings(max_examples=300, deadline=None)
+@given(params(), motion())
+def test_native_inference_is_the_oracles_bit_for_bit(p: AttentionParams,
+                                                     steps: list[Any]) -> None:
+    got, want = GazeInference(p), oracle.GazeInference(p)
+    now = 0.0
+    for dt, d, ratio, seen in steps:
+        now += dt
+        with np.errstate(all="ignore"):
+            w = want.step(now, d, ratio)
+        g = got.step(now, d, ratio)
+        assert _same(g, w), (now, d, ratio, g, w)
+        if seen is not None:
+            with np.errstate(all="ignore"):
+                want.evidence(now, d, seen)
+            got.evidence(now, d, seen)
+        assert (got.movements, got.undone, got.scale, got.resting) == (
+            want.movements, want.undone, want.scale, want.resting)
+        probe = np.array([0.0, 0.6, 0.8])
+        assert _same(got.estimate(probe), want.estimate(probe))
+
+
+def test_a_turn_then_rest_is_one_movement_with_the_models_offset() -> None:
+    p = AttentionParams(head_share=0.6, adapt=False)
+    inf = GazeInference(p)
+    t = 0.0
+    for deg in [0.0] * 20 + [12.0] * 30:  # the head jumps 12 deg and rests
+        est = inf.step(t, (math.cos(math.radians(deg)), math.sin(math.radians(deg)), 0.0))
+        t += 0.02
+    assert inf.movements == 1 and inf.resting and inf.undone == 0
+    assert math.degrees(math.atan2(est[1], est[0])) == pytest.approx(20.0)  # 12 / 0.6
+
+
+def test_disabled_or_degenerate_directions_pass_through() -> None:
+    off = GazeInference(dataclasses.replace(AttentionParams(), enabled=False))
+    assert np.array_equal(off.step(0.0, (0.0, 0.0, 2.0)), [0.0, 0.0, 1.0])
+    on = GazeInference()
+    for bad in [(0.0, 0.0, 0.0), (math.nan, 0.0, 1.0), (math.inf, 1.0, 0.0)]:
+        assert not np.isfinite(on.step(0.0, bad)).all()  # returned as it is: no estimate
+    assert on.movements == 0 and on.resting
+
+
+@pytest.mark.parametrize("bad", [(1.0, 0.0), [1.0, 0.0, 0.0, 0.0], np.zeros((3, 1, 2)),
+                                 "abc", None])
+def test_a_direction_that_is_not_3_numbers_is_a_gaze_input_error(bad: Any) -> None:
+    inf = GazeInference()
+    with pytest.raises(GazeInputError, match="direction: expected 3 numbers"):
+        inf.step(0.0, bad)
+    with pytest.raises(GazeInputError, match="seen: expected 3 numbers"):
+        inf.evidence(0.0, (1.0, 0.0, 0.0), bad)
+
+
+def test_frames_too_short_or_misshapen_are_gaze_input_errors() -> None:
+    ok = MarkerFrame(0.0, np.zeros((28, 3), dtype=np.float32), np.ones(28, dtype=bool))
+    short = MarkerFrame(0.0, np.zeros((8, 3), dtype=np.float32), np.ones(8, dtype=bool))
+    with pytest.raises(GazeInputError, match=r"frames\[1\]\.positions: expected shape"):
+        index_tips([ok, short])
+    flat = MarkerFrame(0.0, np.zeros(84, dtype=np.float32), np.ones(28, dtype=bool))
+    with pytest.raises(GazeInputError, match=r"frames\[0\]\.positions"):
+        index_tips([flat])
+    few_flags = MarkerFrame(0.0, np.zeros((28, 3)), np.ones(20, dtype=bool))
+    with pytest.raises(GazeInputError, match=r"frames\[0\]\.valid: expected shape \(28,\)"):
+        index_tips([few_flags])
+    assert index_tips([ok, ok]) == [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0)]
