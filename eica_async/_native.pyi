@@ -377,6 +377,19 @@ def index_tips(frames: Iterable[_Frame], left: int, right: int, /) -> list[_Vec3
     order, m; a tip never seen is left out. ``ValueError`` naming the frame for arrays too
     short or of another shape or dtype."""
 
+class ScenePoints:
+    """Gaze-Map's scene points (native/src/scene.rs): markers ``first .. first + count`` of
+    each frame, each averaged with time constant ``smoothing_s`` s (0 or less: the newest
+    sample); a marker not valid in a frame keeps its average, one never seen (or gone NaN)
+    starts from its next valid sample."""
+
+    def __init__(self, first: int, count: int, smoothing_s: float) -> None: ...
+    def update(self, positions: npt.NDArray[np.float32] | _F64,
+               valid: npt.NDArray[np.bool_], now: float) -> list[_Vec3]:
+        """One frame (``positions`` (M, 3) float32/float64 m, ``valid`` (M,) bool) at
+        ``now`` s: the averaged points seen so far, m, in marker order. ``ValueError`` for
+        arrays too short or of another shape, ``TypeError`` for another dtype."""
+
 class SpectralVad:
     """Speaking's spectral voice-activity detector (native/src/speech.rs): ``window`` (n,)
     float64 is the analysis frame's window, ``band`` (n // 2 + 1,) bool the FFT bins in the

@@ -191,6 +191,9 @@ def _vec3(v: Any, what: str) -> Vec:
     """`v` as 3 floats; GazeInputError for anything else."""
     if type(v) is tuple and len(v) == 3:
         return v  # type: ignore[return-value]
+    if type(v) is np.ndarray and v.shape == (3,) and v.dtype.kind == "f":
+        x, y, z = v.tolist()
+        return (x, y, z)
     try:
         x, y, z = np.asarray(v, dtype=np.float64).reshape(3).tolist()
     except (TypeError, ValueError):
@@ -317,8 +320,8 @@ class AttentionMapProcess(GazeMapProcess):
             pointed = pointed_part(index_tips(frames or [frame]), parts,
                                    p.attention.hand_radius)
         if pointed >= 0:
-            seen = np.asarray(parts[pointed], dtype=np.float64) - np.asarray(human.position)
-            self.inference.evidence(now, human.direction, _unit(seen))
+            (x, y, z), (hx, hy, hz) = parts[pointed], human.position
+            self.inference.evidence(now, human.direction, _unit3(x - hx, y - hy, z - hz))
         x, y, z = est.tolist()
         if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
             self.ctx.bus.publish(self._gaze_key,
@@ -330,10 +333,15 @@ class AttentionMapProcess(GazeMapProcess):
 # The arc search's 3-vector arithmetic, in plain floats (docs/decisions/0211).
 
 
+def _unit3(x: float, y: float, z: float) -> Vec:
+    """(x, y, z) over its length, as `_unit` does it; all NaN for length 0."""
+    n = math.sqrt(x * x + y * y + z * z)
+    return (x / n, y / n, z / n) if n > 0.0 else (math.nan, math.nan, math.nan)
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     x, y, z = v.tolist()
-    n = math.sqrt(x * x + y * y + z * z)
-    return np.array((x / n, y / n, z / n)) if n > 0.0 else np.full(3, math.nan)
+    return np.array(_unit3(x, y, z))
 
 
 def _norm(v: np.ndarray) -> float:

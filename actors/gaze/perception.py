@@ -56,7 +56,6 @@ from .topics import (
 HEAD = slice(0, 8)        # the 8 head markers lead the marker axis
 PARTS = slice(22, 28)     # the 6 scene markers close it (buttons, knob, LCD, LCD-knob)
 ROBOT_PLACE = -2          # GazeMapState.most_recent when the human's last fixation is the robot
-_NAN3 = (math.nan, math.nan, math.nan)
 _NO_TARGETS = np.zeros((0, 3))
 
 
@@ -308,8 +307,8 @@ class GazeMapProcess(Process):
         self._noise = self.slot(HUMAN_HEAD_NOISE)
         self._key = self.key(GAZE_MAP)
         self._at_robot_steps = 0
-        self._scene: list[Vec3] | None = None   # averaged part positions, 6 rows
-        self._scene_t = 0.0
+        self._scene = _native.ScenePoints(PARTS.start, PARTS.stop - PARTS.start,
+                                          p.scene_smoothing_s)
 
     async def step(self) -> None:
         human, frame = self._human.value, self._frames.value
@@ -350,28 +349,11 @@ class GazeMapProcess(Process):
 
     def _parts(self, frame: MarkerFrame, now: float) -> list[Vec3]:
         """The scene markers seen so far, averaged over ``scene_smoothing_s``; rows never seen
-        (or gone NaN) are NaN and left out. Plain floats: 6 points cost less so than in numpy,
-        and the same element-wise operations give the same bits."""
-        pos = frame.positions[PARTS].astype(np.float64).tolist()
-        ok = frame.valid[PARTS].tolist()
-        old = self._scene
-        scene: list[Vec3]
-        if old is None:
-            scene = [(x, y, z) if v else _NAN3 for (x, y, z), v in zip(pos, ok, strict=True)]
-        else:
-            tau = self.params.scene_smoothing_s
-            a = 1.0 if tau <= 0 else 1.0 - math.exp(-max(0.0, now - self._scene_t) / tau)
-            scene = []
-            for (x, y, z), v, (sx, sy, sz) in zip(pos, ok, old, strict=True):
-                if not v:
-                    scene.append((sx, sy, sz))
-                elif sx != sx:  # not seen before: the first sample as it is
-                    scene.append((x, y, z))
-                else:
-                    scene.append((sx + a * (x - sx), sy + a * (y - sy), sz + a * (z - sz)))
-        self._scene = scene
-        self._scene_t = now
-        return [row for row in scene if row[0] == row[0]]
+        (or gone NaN) are left out (native/src/scene.rs)."""
+        try:
+            return self._scene.update(frame.positions, frame.valid, now)
+        except (TypeError, ValueError) as exc:
+            raise GazeInputError(f"{self.name}: {exc}") from None
 
     def _state(self, point: np.ndarray | None, at_robot: bool, target: int) -> GazeMapState:
         c = self.map.components()

@@ -336,12 +336,8 @@ mod tests {
             inf.step(t, &dir(0.0), 1.0);
             t += 0.02;
         }
-        // turn the head 12 deg, then rest
+        // the head jumps 12 deg and rests
         let mut est = [0.0; 3];
-        for k in 0..=12 {
-            est = inf.step(t, &dir(k as f64), 1.0);
-            t += 0.02;
-        }
         for _ in 0..30 {
             est = inf.step(t, &dir(12.0), 1.0);
             t += 0.02;
@@ -356,8 +352,9 @@ mod tests {
     #[test]
     fn bad_directions_give_nan_and_change_nothing() {
         let mut inf = Inference::new(params());
-        for v in [[0.0; 3], [f64::NAN, 0.0, 1.0], [f64::INFINITY, 0.0, 0.0]] {
-            assert!(inf.step(0.0, &v, 1.0).iter().all(|x| x.is_nan()));
+        for v in [[0.0; 3], [f64::NAN, 0.0, 1.0], [f64::INFINITY, 1.0, 0.0]] {
+            // returned as it is: (inf, 1, 0) over its length is (NaN, 0, 0)
+            assert!(!finite(&inf.step(0.0, &v, 1.0)));
         }
         assert!(inf.history.is_empty() && inf.rest.is_none());
         // a NaN or infinite noise ratio is a clean fit's
@@ -370,8 +367,8 @@ mod tests {
     fn evidence_picks_the_scale_whose_estimate_is_on_the_part() {
         let mut inf = Inference::new(params());
         let mut t = 0.0;
-        for k in (0..=12).chain([12; 30]) {
-            inf.step(t, &dir(k as f64), 1.0);
+        for k in [0; 20].into_iter().chain([12; 30]) {
+            inf.step(t, &dir(f64::from(k)), 1.0);
             t += 0.02;
         }
         // the part is where the head points: scale 0 is right

@@ -26,6 +26,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(polar_rotation, m)?)?;
     m.add_class::<PyGazeInference>()?;
     m.add_function(wrap_pyfunction!(index_tips, m)?)?;
+    m.add_class::<PyScenePoints>()?;
     Ok(())
 }
 
@@ -612,12 +613,13 @@ impl PyGazeInference {
 }
 
 /// One marker of a frame: row `i` of its `positions` (M, 3) float32/float64, m, and
-/// `valid[i]`; a ValueError naming frame `k` when the arrays are too short or misshapen.
+/// `valid[i]`; a ValueError naming the frame (`what`) when the arrays are too short or
+/// misshapen.
 fn marker(
     positions: &Coords<'_>,
     valid: &Bound<'_, PyArray1<bool>>,
     i: usize,
-    k: usize,
+    what: &str,
 ) -> PyResult<Option<[f64; 3]>> {
     let shape = match positions {
         Coords::F32(a) => a.shape().to_vec(),
@@ -625,7 +627,7 @@ fn marker(
     };
     if shape.len() != 2 || shape[1] != 3 || shape[0] <= i {
         return Err(PyValueError::new_err(format!(
-            "frames[{k}].positions: expected shape (M > {i}, 3), got {shape:?}"
+            "{what}.positions: expected shape (M > {i}, 3), got {shape:?}"
         )));
     }
     match valid.get_owned([i]) {
@@ -633,7 +635,7 @@ fn marker(
         Some(false) => return Ok(None),
         None => {
             return Err(PyValueError::new_err(format!(
-                "frames[{k}].valid: expected shape ({},), got {:?}",
+                "{what}.valid: expected shape ({},), got {:?}",
                 shape[0],
                 valid.shape()
             )))
@@ -646,7 +648,7 @@ fn marker(
     match (row(0), row(1), row(2)) {
         (Some(x), Some(y), Some(z)) => Ok(Some([x, y, z])),
         _ => Err(PyValueError::new_err(format!(
-            "frames[{k}].positions: row {i} unreadable"
+            "{what}.positions: row {i} unreadable"
         ))),
     }
 }
@@ -671,13 +673,55 @@ fn index_tips(frames: &Bound<'_, PyAny>, left: usize, right: usize) -> PyResult<
         let valid = valid.cast::<PyArray1<bool>>().map_err(|_| {
             PyValueError::new_err(format!("frames[{k}].valid: expected a bool array (M,)"))
         })?;
+        let what = format!("frames[{k}]");
         for (slot, i) in [left, right].into_iter().enumerate() {
-            if let Some(row) = marker(&positions, valid, i, k)? {
+            if let Some(row) = marker(&positions, valid, i, &what)? {
                 sums.add(slot, row);
             }
         }
     }
     Ok(sums.means().into_iter().map(t3).collect())
+}
+
+/// Gaze-Map's scene points: markers `first .. first + count` of each frame, averaged with
+/// time constant `smoothing_s` s (native/src/scene.rs).
+#[pyclass(name = "ScenePoints", module = "eica_async._native")]
+struct PyScenePoints {
+    first: usize,
+    count: usize,
+    inner: crate::scene::SceneSmoother,
+}
+
+#[pymethods]
+impl PyScenePoints {
+    #[new]
+    #[pyo3(signature = (first, count, smoothing_s))]
+    fn new(first: usize, count: usize, smoothing_s: f64) -> Self {
+        PyScenePoints {
+            first,
+            count,
+            inner: crate::scene::SceneSmoother::new(smoothing_s),
+        }
+    }
+
+    /// One frame (`positions` (M, 3) float32/float64 m, `valid` (M,) bool) at `now` s: the
+    /// averaged points seen so far, ``[(x, y, z), ...]`` m, in marker order.
+    fn update(
+        &mut self,
+        positions: Coords<'_>,
+        valid: &Bound<'_, PyArray1<bool>>,
+        now: f64,
+    ) -> PyResult<Vec<Vec3>> {
+        let mut rows = Vec::with_capacity(self.count);
+        for i in self.first..self.first + self.count {
+            let row = marker(&positions, valid, i, "frame")?;
+            rows.push(match row {
+                Some(p) => (p, true),
+                None => ([f64::NAN; 3], false),
+            });
+        }
+        Ok(self.inner.update(&rows, now).into_iter().map(t3).collect())
+    }
 }
 
 // --- Speaking's spectral detector (native/src/speech.rs) ---------------------------------
