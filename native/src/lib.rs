@@ -5,12 +5,14 @@
 //! and a thin PyO3 wrapper in `py`, which turns Rust errors into Python exceptions.
 //! Nothing here may panic across the FFI boundary: wrappers return `PyResult`.
 
+pub mod attention;
 pub mod crc16;
 pub mod dynamixel;
 pub mod gazemap;
 pub mod head;
 pub mod humanhead;
 pub mod kinematics;
+pub mod scene;
 pub mod speech;
 
 #[cfg(feature = "python")]
