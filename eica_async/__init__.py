@@ -13,9 +13,10 @@ Everything under a leading underscore (``eica_async._core``, ``eica_async._cli``
 ``transports/`` import only the public names (tests/test_import_rules.py).
 """
 
-import importlib as _importlib
 import sys as _sys
 import typing as _typing
+
+from ._core.lazy import lazy_names as _lazy_names
 
 if "structlog" not in _sys.modules and "rich" not in _sys.modules:
     # structlog imports rich (for tracebacks on a terminal) when it is installed: a
@@ -241,14 +242,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> _typing.Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(_importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_names(__name__, _WHERE, __all__)

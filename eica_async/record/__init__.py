@@ -12,8 +12,9 @@ start-up that a node that records nothing never needed (decision 0162).
 
 from __future__ import annotations
 
-import importlib as _importlib
 import typing as _typing
+
+from .._core.lazy import lazy_names as _lazy_names
 
 if _typing.TYPE_CHECKING:
     from ._recording import Entry, Recorder, RecordingError, decode_entries, read_entries
@@ -41,14 +42,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> _typing.Any:
-    module = _WHERE.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(_importlib.import_module(f".{module}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = _lazy_names(__name__, _WHERE, __all__)

@@ -7,29 +7,12 @@
 //! gives the same bits as the plain-Python version kept as the test oracle
 //! (`tests/gaze/oracle_attention.py`).
 
+use crate::pyfloat::{py_max, py_min};
 use std::collections::VecDeque;
 
 pub type V3 = [f64; 3];
 
 const NAN3: V3 = [f64::NAN; 3];
-
-/// Python's `min(a, b)`: `a` unless `b < a` (so a NaN `b` gives `a`, a NaN `a` stays).
-fn py_min(a: f64, b: f64) -> f64 {
-    if b < a {
-        b
-    } else {
-        a
-    }
-}
-
-/// Python's `max(a, b)`: `a` unless `b > a`.
-fn py_max(a: f64, b: f64) -> f64 {
-    if b > a {
-        b
-    } else {
-        a
-    }
-}
 
 fn finite(v: &V3) -> bool {
     v.iter().all(|x| x.is_finite())

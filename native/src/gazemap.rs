@@ -7,21 +7,13 @@
 //! True weights are stored times a running scale, so the per-step decay multiplies one float;
 //! the scale is folded back into the weights before it underflows.
 
+use crate::pyfloat::py_min;
 use std::f64::consts::PI;
 
 const RESCALE_BELOW: f64 = 1e-100;
 
 fn norm_const() -> f64 {
     (2.0 * PI).powf(1.5)
-}
-
-/// Python's `min(a, b)`: `b` only when it is less (so a NaN `b` never wins).
-fn py_min(a: f64, b: f64) -> f64 {
-    if b < a {
-        b
-    } else {
-        a
-    }
 }
 
 /// Algorithm 4's parameters (`GazeMapParams`, checked there).

@@ -12,6 +12,7 @@ pub mod gazemap;
 pub mod head;
 pub mod humanhead;
 pub mod kinematics;
+pub mod pyfloat;
 pub mod scene;
 pub mod speech;
 

@@ -233,27 +233,18 @@ impl ServoBus {
     fn new(specs: Vec<Spec>, cycle_s: f64) -> PyResult<Self> {
         positive(cycle_s, "cycle_s")?;
         let mut out = Vec::with_capacity(specs.len());
-        for (
-            servo_id,
-            model_number,
-            tau_s,
-            velocity_limit,
-            min_raw,
-            max_raw,
-            initial_raw,
-            return_delay,
-        ) in specs
-        {
-            positive(tau_s, &format!("servo {servo_id}: tau"))?;
+        for s in specs {
+            // `Spec`'s order is the argument's (above)
+            positive(s.2, &format!("servo {}: tau", s.0))?;
             out.push(ServoSpec {
-                servo_id,
-                model_number,
-                tau_s,
-                velocity_limit,
-                min_raw,
-                max_raw,
-                initial_raw,
-                return_delay,
+                servo_id: s.0,
+                model_number: s.1,
+                tau_s: s.2,
+                velocity_limit: s.3,
+                min_raw: s.4,
+                max_raw: s.5,
+                initial_raw: s.6,
+                return_delay: s.7,
             });
         }
         Ok(ServoBus {
