@@ -150,11 +150,7 @@ class GazeInference:
         """The estimated unit line of sight (3,) for the head's `direction` (3 numbers, any
         length) at `now` s; `noise` is Human-Head's noise ratio (1: a clean fit). All NaN
         for a direction that is not finite or of length 0 (the state is left as it was)."""
-        try:
-            est = self._native.step(now, direction, noise)
-        except (TypeError, ValueError):  # not a tuple of 3 floats: an array, or bad
-            est = self._native.step(now, _vec3(direction, "direction"), noise)
-        return np.array(est)
+        return np.array(self._native.step(now, _vec3(direction, "direction"), noise))
 
     def estimate(self, h: Any) -> np.ndarray:
         """The unit line of sight `h` (3,) turned by the current eye offset (times `scale`)."""
