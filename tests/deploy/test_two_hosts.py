@@ -148,7 +148,8 @@ def test_link_loss_holds_the_executer_and_the_swarm_resumes_without_restart(
     hosts.link(up=True)
     # from back_at, not from when link() returns: zenoh may reconnect, and the integrator's
     # presence come back, before the namespace commands that raise the link have returned
-    # 20 s: usually 0.1-0.7 s, but in ~1 run of 10 here zenoh took over 10 s to reconnect
+    # 20 s: usually 0.1-0.7 s; over 10 s when a lost link's close (10 s linger) held the
+    # receive workers that reconnecting needs (decision 0145)
     wait_until(lambda: _integrator(_events(observer, events), True, back_at), PATIENCE_S,
                "the integrator to come back")
     # usually ~4.4 s after the link is back: the robot's node gets the commander's "gone"

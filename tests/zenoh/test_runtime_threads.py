@@ -1,15 +1,27 @@
-"""A node's zenoh runtime has one receiving worker unless the user says otherwise
-(``ZENOH_RUNTIME``; decision 0162)."""
+"""A node's zenoh runtime has four receiving workers unless the user says otherwise
+(``ZENOH_RUNTIME``; decision 0145), so that links dying with a host do not stall the others."""
 
 from __future__ import annotations
 
+import itertools
+import json
 import os
 import subprocess
 import sys
 import textwrap
+import time
+from collections.abc import Callable, Iterator
 
 import pytest
-from zenoh_helpers import PATIENCE_S, child_env, free_port
+from zenoh_helpers import (
+    PATIENCE_S,
+    Child,
+    Hosts,
+    NamespacesUnavailable,
+    child_env,
+    free_port,
+    two_hosts,
+)
 
 pytestmark = pytest.mark.zenoh
 
@@ -53,10 +65,10 @@ def _rx_workers(env: dict[str, str]) -> tuple[int, str]:
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="counts threads in /proc")
-def test_a_node_receives_on_one_zenoh_worker_unless_told_otherwise() -> None:
+def test_a_node_receives_on_four_zenoh_workers_unless_told_otherwise() -> None:
     env = child_env()
     env.pop("ZENOH_RUNTIME", None)
-    assert _rx_workers(env) == (1, "(rx: (worker_threads: 1))")
+    assert _rx_workers(env) == (4, "(rx: (worker_threads: 4))")
     env["ZENOH_RUNTIME"] = "(rx: (worker_threads: 3))"
     assert _rx_workers(env) == (3, "(rx: (worker_threads: 3))")
 
@@ -85,3 +97,54 @@ def test_a_malformed_zenoh_runtime_is_one_transport_error_not_a_hang() -> None:
     last = done.stdout.strip().splitlines()[-1]
     assert last.startswith("refused: zenoh failed to open a session"), done.stderr[-2000:]
     assert "is ZENOH_RUNTIME='(rx: ' right?" in last
+
+
+LEASE_MS = 1000
+LINGER_S = 10.0   # zenoh's TCP links close with SO_LINGER 10 s
+WATCH_S = 1.0 + LINGER_S + 2.0   # the lease, then the linger, then a margin
+STALL_S = 3.0     # a loaded 2-core machine's hiccups stay well under the linger
+
+
+@pytest.fixture
+def hosts() -> Iterator[Hosts]:
+    try:
+        with two_hosts(233) as made:
+            yield made
+    except NamespacesUnavailable as exc:
+        pytest.skip(str(exc))
+
+
+def test_peers_lost_with_a_host_do_not_stall_a_node_receiving_from_the_others(
+        hosts: Hosts, spawn: Callable[..., Child]) -> None:
+    """A receiver on host A sends to two peers on host B and gets 100 Hz from a peer on A.
+    Taking the link down leaves unsent data in its sockets to B: closing each (at the lease)
+    blocks a zenoh worker for up to 10 s. With one worker (``ZENOH_RUNTIME='(rx:
+    (worker_threads: 1))'`` makes this test fail) or two, the messages from A stopped for
+    ~10 s; with eica's default they keep coming."""
+    router = f"tcp/{hosts.addr_a}:7447"
+    common = {"lease_ms": LEASE_MS, "listen": []}
+    in_a, in_b = hosts.prefix(hosts.ns_a), hosts.prefix(hosts.ns_b)
+    receiver = spawn(["--settings", json.dumps({**common, "listen": [router]}),
+                      "--subscribe", "eica/t/sensor/a",
+                      "--publish", "eica/t/percept/r", "--rate", "200"], prefix=in_a)
+    receiver.expect(lambda e: e["event"] == "ready", PATIENCE_S)
+    far = [spawn(["--settings", json.dumps({**common, "connect": [router]}),
+                  "--subscribe", "eica/t/percept/r"], prefix=in_b) for _ in range(2)]
+    near = spawn(["--settings", json.dumps({**common, "connect": [router]}),
+                  "--publish", "eica/t/sensor/a", "--rate", "100"], prefix=in_a)
+    for child in far:   # both B peers linked and getting the receiver's stream
+        child.expect(lambda e: e["event"] == "msg", PATIENCE_S)
+    receiver.expect(lambda e: e["event"] == "msg", PATIENCE_S)
+
+    hosts.link(up=False)
+    down_at = time.monotonic()
+    arrivals = [down_at]
+    while time.monotonic() < down_at + WATCH_S:
+        try:
+            arrivals.append(receiver.expect(lambda e: e["event"] == "msg", 1.0)["t"])
+        except TimeoutError:
+            continue
+    arrivals.append(time.monotonic())
+    longest = max(b - a for a, b in itertools.pairwise(arrivals))
+    assert longest < STALL_S, f"no message from host A's peer for {longest:.1f} s"
+    assert near.proc.poll() is None and all(c.proc.poll() is None for c in far)

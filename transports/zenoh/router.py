@@ -20,6 +20,7 @@ import zenoh
 from eica_async import TransportError
 
 from .settings import ZenohSettings
+from .transport import runtime_defaults
 
 log = structlog.get_logger(__name__)
 
@@ -41,6 +42,7 @@ async def serve_router(settings: ZenohSettings, on_ready: Callable[[str], None] 
     if settings.mode != "router":
         raise TransportError(f"a router needs mode 'router', not {settings.mode!r}")
     config = settings.to_zenoh_config()
+    runtime_defaults()  # a router holds a link to every node: the most to lose from a stall
     try:
         session = await anyio.to_thread.run_sync(zenoh.open, config)
     except zenoh.ZError as exc:

@@ -518,16 +518,21 @@ class ZenohTransport(ZenohKind):
 #: how long a stopping node waits for its session to close before it goes on without
 CLOSE_S = 5.0
 
-#: zenoh's thread pools for a node (``ZENOH_RUNTIME``, read once per process when the
-#: first session opens): one receiving worker instead of zenoh's two. Two workers hand
-#: each sample's work between them; with one, a 500 Hz receiver used ~18% less CPU per
-#: message (decision 0162). A ``ZENOH_RUNTIME`` in the environment is kept as it is.
-ZENOH_RUNTIME_DEFAULT = "(rx: (worker_threads: 1))"
+#: zenoh's thread pools for a node or router (``ZENOH_RUNTIME``, read once per process when
+#: its first session opens): four receiving workers instead of zenoh's two. Closing a TCP
+#: link that still holds unsent data blocks its worker for up to 10 s (zenoh sets SO_LINGER
+#: to 10 s), so each peer lost with a host holds one worker; with four, a node goes on
+#: receiving from the others while up to three links die at once (decision 0145). A
+#: ``ZENOH_RUNTIME`` in the environment is kept as it is.
+ZENOH_RUNTIME_DEFAULT = "(rx: (worker_threads: 4))"
 
 
 def runtime_defaults() -> None:
-    """Set eica's ``ZENOH_RUNTIME`` unless the user has set one (before zenoh reads it)."""
+    """Set eica's ``ZENOH_RUNTIME`` unless the user has set one (before zenoh reads it), and
+    let ``RUST_LOG`` (e.g. ``zenoh=debug``) turn on zenoh's own log on standard output."""
     os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)
+    if os.environ.get("RUST_LOG"):
+        zenoh.try_init_log_from_env()  # type: ignore[no-untyped-call]
 
 
 def _close_abandoned(session: Any) -> None:
