@@ -439,6 +439,14 @@ def index_tips(frames: Iterable[_Frame], left: int, right: int, /) -> list[_Vec3
     order, m; a tip never seen is left out. ``ValueError`` naming the frame for arrays too
     short or of another shape or dtype."""
 
+def arc_focus(position: _Vec3, head: _Vec3, est: _Vec3, targets: list[_Vec3],
+              tolerance: float, /) -> tuple[int, float]:
+    """``attended_focus``'s arc search: the scene point of ``targets`` m nearest in angle to
+    the great-circle arc from the head's line of sight ``head`` to the estimate ``est`` (any
+    length), seen from ``position`` m, if within ``tolerance`` rad: (index, angle rad), or
+    (-1, NaN) for none or a degenerate arc (parallel, zero-length or non-finite directions);
+    a scene point at ``position`` or not finite is skipped."""
+
 class ScenePoints:
     """Gaze-Map's scene points (native/src/scene.rs): markers ``first .. first + count`` of
     each frame, each averaged with time constant ``smoothing_s`` s (0 or less: the newest

@@ -43,7 +43,7 @@ from eica_async import Topic
 from eica_async import native as _native
 
 from .errors import GazeInputError, require
-from .gazefocus import GazeFocus, gaze_focus
+from .gazefocus import GazeFocus, _rows3, gaze_focus
 from .messages import HeadPose, MarkerFrame, Vec3
 from .perception import GazeMapProcess, GazeMapProcessParams
 from .topics import GAZE_MAP, HUMAN_GAZE, MARKERS
@@ -227,8 +227,10 @@ def attended_focus(position: Any, direction: np.ndarray, targets: Any, n_parts: 
     est = (float(direction[0]), float(direction[1]), float(direction[2]))
     focus = gaze_focus(position, est, targets, focus_params)
     if focus.target < 0 and params.arc_search and head is not None and len(targets):
-        focus = _arc_focus(position, head, np.asarray(direction, dtype=np.float64), targets,
-                           focus_params.angular_tolerance, focus)
+        k, d = _native.arc_focus(_vec3(position, "position"), _vec3(head, "head"), est,
+                                 _rows3(targets), focus_params.angular_tolerance)
+        if k >= 0:
+            focus = GazeFocus(np.asarray(targets[k], dtype=np.float64), k, d)
     if pointed < 0 or pointed >= n_parts or focus.target == pointed:
         return _snapped(focus, targets) if params.snap else focus
     px, py, pz = (float(v) for v in np.asarray(position, dtype=np.float64).tolist())
@@ -250,37 +252,6 @@ def _snapped(focus: GazeFocus, targets: Any) -> GazeFocus:
         return focus
     return GazeFocus(np.asarray(targets[focus.target], dtype=np.float64), focus.target,
                      focus.angle)
-
-
-def _arc_focus(position: Any, head: Any, est: np.ndarray, targets: Any, tolerance: float,
-               otherwise: GazeFocus) -> GazeFocus:
-    """The target nearest in angle to the great-circle arc from `head` to `est` (both seen
-    from `position`), if within `tolerance`; else `otherwise`."""
-    a = _unit(np.asarray(head, dtype=np.float64))
-    b = _unit(est)
-    span = _angle(a, b)
-    n = _cross(a, b)
-    nn = _norm(n)
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or nn < 1e-9:
-        return otherwise
-    n /= nn
-    pos = np.asarray(position, dtype=np.float64)
-    best, best_d = -1, tolerance
-    for k, t in enumerate(np.asarray(targets, dtype=np.float64)):
-        u = _unit(t - pos)
-        if not np.all(np.isfinite(u)):
-            continue
-        off = float(np.dot(u, n))
-        proj = _unit(u - off * n)
-        if abs(_angle(a, proj) + _angle(proj, b) - span) < 1e-6:
-            d = math.asin(min(1.0, abs(off)))  # beside the arc
-        else:
-            d = min(_angle(u, a), _angle(u, b))  # past one of its ends
-        if d <= best_d:
-            best, best_d = k, d
-    if best < 0:
-        return otherwise
-    return GazeFocus(np.asarray(targets[best], dtype=np.float64), best, best_d)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -326,32 +297,7 @@ class AttentionMapProcess(GazeMapProcess):
                               p.attention, p.focus, human.direction)
 
 
-# The arc search's 3-vector arithmetic, in plain floats (docs/decisions/0211).
-
-
 def _unit3(x: float, y: float, z: float) -> Vec:
-    """(x, y, z) over its length, as `_unit` does it; all NaN for length 0."""
+    """(x, y, z) over its length; all NaN for length 0 (as the native `unit`)."""
     n = math.sqrt(x * x + y * y + z * z)
     return (x / n, y / n, z / n) if n > 0.0 else (math.nan, math.nan, math.nan)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    x, y, z = v.tolist()
-    return np.array(_unit3(x, y, z))
-
-
-def _norm(v: np.ndarray) -> float:
-    x, y, z = v.tolist()
-    return math.sqrt(x * x + y * y + z * z)
-
-
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    ax, ay, az = a.tolist()
-    bx, by, bz = b.tolist()
-    return math.acos(min(1.0, max(-1.0, ax * bx + ay * by + az * bz)))
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    ax, ay, az = a.tolist()
-    bx, by, bz = b.tolist()
-    return np.array((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx))

@@ -234,6 +234,50 @@ impl Inference {
     }
 }
 
+/// The arc search of `attended_focus`: the target nearest in angle (rad) to the great-circle
+/// arc from the head's line of sight `head` to the estimate `est` (both seen from
+/// `position`, any length), if within `tolerance`: `(index, angle)`, the first of equals
+/// that is not farther than the last kept. None for a degenerate arc (a direction not
+/// finite or of length 0, `head` and `est` parallel) or no target near enough; a target
+/// at `position` or not finite is skipped.
+pub fn arc_focus(
+    position: &V3,
+    head: &V3,
+    est: &V3,
+    targets: &[V3],
+    tolerance: f64,
+) -> Option<(usize, f64)> {
+    let (a, b) = (unit(head), unit(est));
+    let span = angle(&a, &b);
+    let mut n = cross(&a, &b);
+    let nn = norm(&n);
+    // `!(nn >= 1e-9)` would also refuse NaN; the Python tests `nn < 1e-9` after finiteness
+    if !(finite(&a) && finite(&b)) || nn < 1e-9 {
+        return None;
+    }
+    n = [n[0] / nn, n[1] / nn, n[2] / nn];
+    let mut best: Option<usize> = None;
+    let mut best_d = tolerance;
+    for (k, t) in targets.iter().enumerate() {
+        let u = unit(&[t[0] - position[0], t[1] - position[1], t[2] - position[2]]);
+        if !finite(&u) {
+            continue;
+        }
+        let off = u[0] * n[0] + u[1] * n[1] + u[2] * n[2];
+        let proj = unit(&[u[0] - off * n[0], u[1] - off * n[1], u[2] - off * n[2]]);
+        let d = if (angle(&a, &proj) + angle(&proj, &b) - span).abs() < 1e-6 {
+            py_min(1.0, off.abs()).asin() // beside the arc
+        } else {
+            py_min(angle(&u, &a), angle(&u, &b)) // past one of its ends
+        };
+        if d <= best_d {
+            best = Some(k);
+            best_d = d;
+        }
+    }
+    best.map(|k| (k, best_d))
+}
+
 /// numpy's `argmin`: the first least value, or the first NaN; None when empty.
 fn argmin(values: &[f64]) -> Option<usize> {
     let mut best: Option<usize> = None;
@@ -363,6 +407,37 @@ mod tests {
         // non-finite evidence is ignored
         inf.evidence(t, &dir(12.0), &[f64::NAN, 0.0, 0.0]);
         assert_eq!(inf.scale, 0.0);
+    }
+
+    #[test]
+    fn the_arc_search_finds_a_target_beside_or_past_the_arc() {
+        let pos = [0.0, 0.0, 0.0];
+        let (head, est) = (dir(0.0), dir(40.0));
+        // beside the arc's middle, 2 degrees above it; past its far end by 5 degrees
+        let (up, side) = (2f64.to_radians(), 20f64.to_radians());
+        let beside = [up.cos() * side.cos(), up.cos() * side.sin(), up.sin()];
+        let targets = [dir(45.0), beside];
+        let (k, d) = arc_focus(&pos, &head, &est, &targets, 10f64.to_radians()).unwrap();
+        assert_eq!(k, 1);
+        assert!((d - 2f64.to_radians()).abs() < 1e-9);
+        let (k, d) = arc_focus(&pos, &head, &est, &targets[..1], 10f64.to_radians()).unwrap();
+        assert_eq!(k, 0);
+        assert!((d - 5f64.to_radians()).abs() < 1e-9);
+        assert!(arc_focus(&pos, &head, &est, &targets[..1], 1f64.to_radians()).is_none());
+    }
+
+    #[test]
+    fn a_degenerate_arc_or_target_finds_nothing() {
+        let pos = [0.0, 0.0, 0.0];
+        let t = [dir(10.0)];
+        let tol = 1.0;
+        assert!(arc_focus(&pos, &dir(0.0), &dir(0.0), &t, tol).is_none()); // parallel
+        assert!(arc_focus(&pos, &[0.0; 3], &dir(20.0), &t, tol).is_none()); // zero length
+        assert!(arc_focus(&pos, &[f64::NAN, 0.0, 0.0], &dir(20.0), &t, tol).is_none());
+        assert!(arc_focus(&pos, &dir(0.0), &[f64::INFINITY, 1.0, 0.0], &t, tol).is_none());
+        let skipped = [pos, [f64::NAN; 3], [1e300, 0.0, 0.0]];
+        assert!(arc_focus(&pos, &dir(0.0), &dir(20.0), &skipped, tol).is_none());
+        assert!(arc_focus(&pos, &dir(0.0), &dir(20.0), &[], tol).is_none());
     }
 
     #[test]

@@ -26,6 +26,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(polar_rotation, m)?)?;
     m.add_class::<PyGazeInference>()?;
     m.add_function(wrap_pyfunction!(index_tips, m)?)?;
+    m.add_function(wrap_pyfunction!(arc_focus, m)?)?;
     m.add_class::<PyScenePoints>()?;
     Ok(())
 }
@@ -681,6 +682,26 @@ fn index_tips(frames: &Bound<'_, PyAny>, left: usize, right: usize) -> PyResult<
         }
     }
     Ok(sums.means().into_iter().map(t3).collect())
+}
+
+/// The arc search of `attended_focus` (native/src/attention.rs): the scene point of
+/// `targets` [(x, y, z), ...] m nearest in angle to the arc from the head's line of sight
+/// `head` to the estimate `est` (any length), seen from `position` m, if within `tolerance`
+/// rad: ``(index, angle rad)``, or ``(-1, NaN)`` for none.
+#[pyfunction]
+#[pyo3(signature = (position, head, est, targets, tolerance, /))]
+fn arc_focus(
+    position: Vec3,
+    head: Vec3,
+    est: Vec3,
+    targets: Vec<Vec3>,
+    tolerance: f64,
+) -> (i64, f64) {
+    let scene: Vec<[f64; 3]> = targets.into_iter().map(v3).collect();
+    match crate::attention::arc_focus(&v3(position), &v3(head), &v3(est), &scene, tolerance) {
+        Some((k, d)) => (k as i64, d),
+        None => (-1, f64::NAN),
+    }
 }
 
 /// Gaze-Map's scene points: markers `first .. first + count` of each frame, averaged with

@@ -1,7 +1,11 @@
 """The test oracles of ``actors/gaze/attention.py``: its NumPy 3-vector helpers and index-tip
 mean as they were before they became plain floats (main at bd63f42), and `GazeInference` in
 plain Python as it was before it moved into the native core (main at 9989772,
-docs/decisions/0212), with the plain-float Rodrigues rotation it used."""
+docs/decisions/0212), with the plain-float Rodrigues rotation it used; the plain-float 3-vector
+helpers and `attended_focus`'s arc search as they were before the arc search moved into the
+native core (main at e0e9e95, docs/decisions/0213), but for one product: the arc's offset is
+summed in plain floats where that code called `np.dot` (the native core's order; they agree to
+rounding, `test_gaze_attention_vectors`)."""
 
 from __future__ import annotations
 
@@ -11,16 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from actors.gaze.attention import (
-    L_INDEX,
-    R_INDEX,
-    AttentionParams,
-    Vec,
-    _angle,
-    _cross,
-    _norm,
-    _unit,
-)
+from actors.gaze.attention import L_INDEX, R_INDEX, AttentionParams, Vec, _unit3
 from actors.gaze.messages import MarkerFrame
 
 
@@ -162,3 +157,63 @@ class GazeInference:
         if hist[-1][0] - hist[0][0] < self.params.settle_s:
             return False
         return _angle(hist[0][1], hist[-1][1]) < settle_angle
+
+
+# --- the plain-float helpers and the arc search (main at e0e9e95) -------------------------
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    x, y, z = v.tolist()
+    return np.array(_unit3(x, y, z))
+
+
+def _norm(v: np.ndarray) -> float:
+    x, y, z = v.tolist()
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    ax, ay, az = a.tolist()
+    bx, by, bz = b.tolist()
+    return math.acos(min(1.0, max(-1.0, ax * bx + ay * by + az * bz)))
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    ax, ay, az = a.tolist()
+    bx, by, bz = b.tolist()
+    return np.array((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx))
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    ax, ay, az = a.tolist()
+    bx, by, bz = b.tolist()
+    return ax * bx + ay * by + az * bz
+
+
+def arc_focus(position: Any, head: Any, est: Any, targets: Any, tolerance: float
+              ) -> tuple[int, float]:
+    """The target nearest in angle to the great-circle arc from `head` to `est` (both seen
+    from `position`), if within `tolerance`: (index, angle); (-1, NaN) for none."""
+    a = _unit(np.asarray(head, dtype=np.float64))
+    b = _unit(np.asarray(est, dtype=np.float64))
+    span = _angle(a, b)
+    n = _cross(a, b)
+    nn = _norm(n)
+    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or nn < 1e-9:
+        return -1, math.nan
+    n /= nn
+    pos = np.asarray(position, dtype=np.float64)
+    best, best_d = -1, tolerance
+    for k, t in enumerate(np.asarray(targets, dtype=np.float64).reshape(-1, 3)):
+        u = _unit(t - pos)
+        if not np.all(np.isfinite(u)):
+            continue
+        off = _dot(u, n)
+        proj = _unit(u - off * n)
+        if abs(_angle(a, proj) + _angle(proj, b) - span) < 1e-6:
+            d = math.asin(min(1.0, abs(off)))  # beside the arc
+        else:
+            d = min(_angle(u, a), _angle(u, b))  # past one of its ends
+        if d <= best_d:
+            best, best_d = k, d
+    return (best, best_d) if best >= 0 else (-1, math.nan)

@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from actors.gaze.attention import AttentionParams, GazeInference, index_tips
 from actors.gaze.errors import GazeInputError
 from actors.gaze.messages import MarkerFrame
+from eica_async import native as _native
 from tests.gaze import oracle_attention as oracle
 
 wild = st.sampled_from([math.nan, math.inf, -math.inf, 0.0, -0.0, 1e300, -1e300, 1e-300])
@@ -143,3 +144,41 @@ def test_frames_too_short_or_misshapen_are_gaze_input_errors() -> None:
     with pytest.raises(GazeInputError, match=r"frames\[0\]\.valid: expected shape \(28,\)"):
         index_tips([few_flags])
     assert index_tips([ok, ok]) == [(0.0, 0.0, 0.0), (0.0, 0.0, 0.0)]
+
+
+coord = st.one_of(st.floats(-3.0, 3.0), wild)
+point = st.tuples(coord, coord, coord)
+near_point = st.tuples(st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-3.0, 3.0))
+
+
+@st.composite
+def arcs(draw: Any) -> tuple[Any, Any, Any, list[Any], float]:
+    """A head at a position, its line of sight and an estimate (now and then parallel, of
+    length 0 or not numbers), and scene points (now and then at the head or not numbers)."""
+    pos = draw(st.one_of(near_point, near_point, point))
+    head = draw(st.one_of(near_point, near_point, point))
+    est = draw(st.one_of(near_point, near_point, point, st.just(head),
+                         st.just(tuple(2.0 * v for v in head))))
+    targets = draw(st.lists(st.one_of(near_point, near_point, point, st.just(pos)),
+                            max_size=9))
+    return pos, head, est, targets, draw(st.floats(0.01, 3.1))
+
+
+@settings(max_examples=500, deadline=None)
+@given(arcs())
+def test_native_arc_search_is_the_oracles_bit_for_bit(
+        arc: tuple[Any, Any, Any, list[Any], float]) -> None:
+    pos, head, est, targets, tol = arc
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        want = oracle.arc_focus(pos, head, est, targets, tol)
+    got = _native.arc_focus(pos, head, est, targets, tol)
+    assert got[0] == want[0]
+    assert got[1] == want[1] or (math.isnan(got[1]) and math.isnan(want[1]))
+
+
+def test_the_arc_search_picks_a_point_beside_the_arc_over_nothing() -> None:
+    head, est = (1.0, 0.0, 0.0), (math.cos(0.6), math.sin(0.6), 0.0)
+    beside = (math.cos(0.03) * math.cos(0.3), math.cos(0.03) * math.sin(0.3), math.sin(0.03))
+    k, d = _native.arc_focus((0.0, 0.0, 0.0), head, est, [(0.0, -1.0, 0.0), beside], 0.1)
+    assert k == 1 and math.isclose(d, 0.03, rel_tol=1e-9)
+    assert _native.arc_focus((0.0, 0.0, 0.0), head, head, [beside], 0.1)[0] == -1

@@ -1,5 +1,6 @@
-"""The attention map's plain-float 3-vector helpers and index-tip mean against the NumPy they
-replaced (``oracle_attention``), on random input: the tips are the same bits; the vectors
+"""The plain-float 3-vector helpers the arc search's oracle uses (``oracle_attention``, the
+product's until the arc search moved into the native core) and the native index-tip mean,
+against the NumPy they replaced, on random input: the tips are the same bits; the vectors
 agree to rounding (numpy's dot fuses multiply-adds, plain Python cannot), and NaN, inf,
 zero-length and huge vectors give what the oracle gives."""
 
@@ -41,7 +42,7 @@ def _close(a: Any, b: Any, tol: float = 1e-12) -> bool:
 def test_unit_and_norm_are_numpys(v: np.ndarray) -> None:
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         want_u, want_n = oracle.unit(v), oracle.norm(v)
-    got_u, got_n = attention._unit(v), attention._norm(v)
+    got_u, got_n = oracle._unit(v), oracle._norm(v)
     assert got_u.shape == (3,) and got_u.dtype == np.float64
     assert _close(got_u, want_u) and _close(got_n, want_n)
 
@@ -52,14 +53,17 @@ def test_angle_and_cross_are_numpys(a: np.ndarray, b: np.ndarray) -> None:
     with np.errstate(invalid="ignore", over="ignore"):
         want_c, want_a = oracle.cross(a, b), oracle.angle(a, b)
         mag = float(np.abs(a) @ np.abs(b))
-    got_c = attention._cross(a, b)
+    got_c = oracle._cross(a, b)
     assert got_c.dtype == np.float64 and _close(got_c, want_c, 0.0)  # no sums: same bits
     if np.isfinite(a).all() and np.isfinite(b).all() and mag < 1e200:
+        # the arc search's plain-float dot against numpy's (which may fuse multiply-adds)
+        assert math.isclose(oracle._dot(a, b), float(np.dot(a, b)), rel_tol=1e-9,
+                            abs_tol=1e-12 * (1.0 + mag))
         # acos is steep near +-1: compare the cosines, not the angles
-        assert math.isclose(math.cos(attention._angle(a, b)), math.cos(want_a),
+        assert math.isclose(math.cos(oracle._angle(a, b)), math.cos(want_a),
                             rel_tol=1e-9, abs_tol=1e-12 * (1.0 + mag))
     else:
-        assert math.isnan(attention._angle(a, b)) == math.isnan(want_a)
+        assert math.isnan(oracle._angle(a, b)) == math.isnan(want_a)
 
 
 @settings(max_examples=400, deadline=None)
@@ -82,7 +86,7 @@ def test_rotate_is_rodrigues_as_numpy_did_it(v: np.ndarray, axis: np.ndarray, an
 def test_rotate_turns_a_vector_about_an_axis() -> None:
     got = oracle.rotate_floats(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), math.pi / 2)
     assert np.allclose(got, [0.0, 1.0, 0.0], atol=1e-15)
-    zero = attention._unit(np.zeros(3))
+    zero = oracle._unit(np.zeros(3))
     assert np.isnan(zero).all()
 
 
