@@ -85,6 +85,7 @@ class Reflex(Process):
     base_rate_hz: ClassVar[float] = 500.0
     default_hold_s: ClassVar[float] = 0.5
     implied_outputs: ClassVar[tuple[Topic[Any], ...]] = (REFLEX_OF,)
+    _reflex_key: str | None = None  # this reflex's ``reflex/<name>`` key, made on first use
 
     def react(self, channel: Topic[ChannelCommand], command: Command,
               hold: float | None = None) -> None:
@@ -92,7 +93,10 @@ class Reflex(Process):
         _check_channel(self, channel)
         msg = ReflexAction(channel.name, dict(command), self.name, self.now,
                            self.default_hold_s if hold is None else float(hold))
-        self.ctx.bus.publish(self.key(REFLEX_OF), msg)
+        key = self._reflex_key
+        if key is None:
+            key = self._reflex_key = self.key(REFLEX_OF)
+        self.ctx.bus.publish(key, msg)
 
 
 class MotorPlan(Process):
@@ -103,6 +107,7 @@ class MotorPlan(Process):
     def __init__(self, ctx: Any, params: Any) -> None:
         super().__init__(ctx, params)
         self.intentionality = 0.0
+        self._action_key: str | None = None  # ``action/<name>``, made on first use
 
     def set_own_intentionality(self, value: float) -> None:
         """Clamped to [0, 1]; NaN is refused (it would poison every blend)."""
@@ -117,7 +122,10 @@ class MotorPlan(Process):
         _check_channel(self, channel)
         msg = Action(channel.name, dict(command), self.name, self.intentionality, self.now,
                      self.default_ttl_s if ttl is None else float(ttl))
-        self.ctx.bus.publish(self.key(ACTION_OF), msg)
+        key = self._action_key
+        if key is None:
+            key = self._action_key = self.key(ACTION_OF)
+        self.ctx.bus.publish(key, msg)
 
 
 def _check_channel(actor: Actor, channel: Topic[ChannelCommand]) -> None:

@@ -378,11 +378,18 @@ class StatusReporter(Process):
     base_rate_hz = 1.0
     output_ports = (STATUS, NODE_STATUS, EXECUTER_HOLD, DEPARTURES)
     _hold_since: dict[str, float] | None = None  # executer -> when its hold was first seen
+    _topics: dict[str, Topic[ActorStatus]] | None = None  # actor -> its status topic
 
     async def step(self) -> None:
         node: Node = self.params
+        topics = self._topics
+        if topics is None:
+            topics = self._topics = {}
         for name, h in list(node.handles.items()):
-            self.publish(STATUS.named(name), actor_status(node, h))
+            topic = topics.get(name)
+            if topic is None:  # made once per actor: a Topic is a checked dataclass
+                topic = topics[name] = STATUS.named(name)
+            self.publish(topic, actor_status(node, h))
         node.creations.sweep()
         if not node.clock.virtual:
             self.publish(NODE_STATUS.named(f"{node.name}{NODE_STATUS_SUFFIX}"),
