@@ -172,40 +172,47 @@ impl Bus {
             }
     }
 
+    /// The status packets of `answers`, framed into one buffer; with `merge`, equal sized
+    /// packets that start together stay one `Reply` (a sync read's answers), else each is
+    /// its own.
     fn frame(&self, answers: Vec<Answer>, t: f64, merge: bool, out: &mut Vec<Reply>) {
-        let mut packets: Vec<Reply> = Vec::with_capacity(answers.len());
+        let size: usize = answers.iter().map(|a| 11 + a.2.len() + a.2.len() / 3).sum();
+        let mut data = Vec::with_capacity(size);
+        // per packet framed: (end in `data`, start time, servo id)
+        let mut packets: Vec<(usize, f64, u8)> = Vec::with_capacity(answers.len());
         for (i, number, params) in answers {
             let s = &self.servos[i];
             let err = self.error_byte(i, number);
-            if let Ok(data) = p::encode_status(s.id(), err, &params) {
-                packets.push(Reply {
-                    start: t + s.return_delay_s(),
-                    data,
-                    servo_id: s.id(),
-                    packets: 1,
-                    late: false,
-                });
+            if p::encode_status_into(&mut data, s.id(), err, &params).is_ok() {
+                packets.push((data.len(), t + s.return_delay_s(), s.id()));
             }
         }
+        let Some(&(first_len, start, servo_id)) = packets.first() else {
+            return;
+        };
         let same = packets
             .windows(2)
-            .all(|w| w[0].data.len() == w[1].data.len() && w[0].start == w[1].start);
-        if merge && packets.len() > 1 && same {
-            let first = &packets[0];
-            let (start, servo_id, k) = (first.start, first.servo_id, packets.len() as u32);
-            let mut data = Vec::with_capacity(packets.iter().map(|r| r.data.len()).sum());
-            for r in &packets {
-                data.extend_from_slice(&r.data);
-            }
+            .all(|w| w[1].0 - w[0].0 == first_len && w[0].1 == w[1].1);
+        if packets.len() == 1 || (merge && same) {
             out.push(Reply {
                 start,
                 data,
                 servo_id,
-                packets: k,
+                packets: packets.len() as u32,
                 late: false,
             });
-        } else {
-            out.extend(packets);
+            return;
+        }
+        let mut from = 0;
+        for (end, start, servo_id) in packets {
+            out.push(Reply {
+                start,
+                data: data[from..end].to_vec(),
+                servo_id,
+                packets: 1,
+                late: false,
+            });
+            from = end;
         }
     }
 

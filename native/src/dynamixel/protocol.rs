@@ -135,6 +135,14 @@ pub fn unstuff(region: &[u8]) -> Result<Vec<u8>, PacketError> {
 fn frame(servo_id: u8, parts: &[&[u8]]) -> Result<Vec<u8>, PacketError> {
     let raw: usize = parts.iter().map(|p| p.len()).sum();
     let mut out = Vec::with_capacity(9 + raw + raw / 3);
+    frame_into(&mut out, servo_id, parts)?;
+    Ok(out)
+}
+
+/// `frame`, appended to `out` (several packets in one buffer: a sync read's answers, back
+/// to back). On an error `out` is left as it was.
+fn frame_into(out: &mut Vec<u8>, servo_id: u8, parts: &[&[u8]]) -> Result<(), PacketError> {
+    let at = out.len();
     out.extend_from_slice(&HEADER);
     out.extend_from_slice(&[servo_id, 0, 0]);
     let mut matched = 0; // how much of FF FF FD the last raw bytes are
@@ -149,18 +157,19 @@ fn frame(servo_id: u8, parts: &[&[u8]]) -> Result<Vec<u8>, PacketError> {
             _ => 0,
         };
     }
-    let length = out.len() - 7 + 2;
+    let length = out.len() - at - 7 + 2;
     if length > MAX_LENGTH {
+        out.truncate(at);
         return Err(PacketError {
             kind: ErrorKind::Invalid,
             message: format!("packet of {length} bytes is longer than {MAX_LENGTH}"),
             servo_id: Some(servo_id),
         });
     }
-    out[5..7].copy_from_slice(&(length as u16).to_le_bytes());
-    let crc = crc16::checksum(&out);
+    out[at + 5..at + 7].copy_from_slice(&(length as u16).to_le_bytes());
+    let crc = crc16::checksum(&out[at..]);
     out.extend_from_slice(&crc.to_le_bytes());
-    Ok(out)
+    Ok(())
 }
 
 /// An instruction packet to `servo_id` (0..=0xFE).
@@ -178,6 +187,16 @@ pub fn encode(servo_id: u8, instruction: u8, params: &[u8]) -> Result<Vec<u8>, P
 /// A status packet from `servo_id` with ERROR byte `error`.
 pub fn encode_status(servo_id: u8, error: u8, params: &[u8]) -> Result<Vec<u8>, PacketError> {
     frame(servo_id, &[&[STATUS, error], params])
+}
+
+/// `encode_status`, appended to `out`; on an error `out` is left as it was.
+pub fn encode_status_into(
+    out: &mut Vec<u8>,
+    servo_id: u8,
+    error: u8,
+    params: &[u8],
+) -> Result<(), PacketError> {
+    frame_into(out, servo_id, &[&[STATUS, error], params])
 }
 
 /// Decode exactly one whole packet.

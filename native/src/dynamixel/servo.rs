@@ -225,12 +225,22 @@ impl Servo {
     /// Read: Access error for a range that leaves the table. Reserved bytes inside a range
     /// read 0 (as the e-Manual's tools read whole blocks).
     pub fn read(&self, address: u16, length: u16) -> Result<Vec<u8>, u8> {
-        let bytes = self
-            .resolve(address, usize::from(length))
-            .ok_or(se::ACCESS)?;
-        Ok(bytes
-            .iter()
-            .map(|&b| self.table.get(usize::from(b)).copied().unwrap_or(0))
+        let (from, to) = (
+            usize::from(address),
+            usize::from(address) + usize::from(length),
+        );
+        if to > TABLE_SIZE {
+            return Err(se::ACCESS);
+        }
+        // `resolve`'s bytes, read as they are resolved (no list of addresses in between)
+        Ok((from..to)
+            .map(|b| match Layout::indirect_data(b as u16) {
+                Some(k) => {
+                    let at = get(&self.table, table::indirect_address_at(k), 2, false);
+                    self.table.get(at as usize).copied().unwrap_or(0)
+                }
+                None => self.table[b],
+            })
             .collect())
     }
 
@@ -247,9 +257,11 @@ impl Servo {
 
     /// Every register written must be defined, written whole, writable now and in range.
     fn validate(&self, writes: &[(u16, u8)]) -> Result<(), u8> {
-        let mut scratch = self.table.clone();
+        // the table as it would be after the write, read register by register (no copy)
+        let scratch =
+            |a: u16, size: u8, signed: bool| overlaid(&self.table, writes, a, size, signed);
         let mut touched: Vec<u16> = Vec::new();
-        for &(b, v) in writes {
+        for &(b, _) in writes {
             let owner = *self.layout.owner.get(usize::from(b)).ok_or(se::ACCESS)?;
             if owner == u16::MAX {
                 return Err(se::ACCESS); // a reserved address
@@ -257,7 +269,6 @@ impl Servo {
             if !touched.contains(&owner) {
                 touched.push(owner);
             }
-            scratch[usize::from(b)] = v;
         }
         let lay = &self.layout;
         for &i in &touched {
@@ -279,19 +290,14 @@ impl Servo {
         }
         for &i in &touched {
             let r = &lay.regs[usize::from(i)];
-            let v = get(&scratch, r.addr, r.size, r.signed);
+            let v = scratch(r.addr, r.size, r.signed);
             let ok = match r.range {
                 Range::Any => true,
                 Range::Span(lo, hi) => (lo..=hi).contains(&v),
                 Range::OneOf(values) => values.contains(&v),
                 Range::Watchdog => (0..=127).contains(&v),
                 Range::PlusMinus(limit_at) => {
-                    let lim = get(
-                        &scratch,
-                        limit_at,
-                        lay.reg_at(limit_at).map_or(4, |l| l.size),
-                        false,
-                    );
+                    let lim = scratch(limit_at, lay.reg_at(limit_at).map_or(4, |l| l.size), false);
                     if !(-lim..=lim).contains(&v) {
                         return Err(se::DATA_LIMIT);
                     }
@@ -301,10 +307,10 @@ impl Servo {
                     if self.byte(addr::BUS_WATCHDOG) == 0xFF {
                         return Err(se::DATA_RANGE); // the watchdog tripped: goals refused
                     }
-                    let mode = scratch[usize::from(addr::OPERATING_MODE)];
+                    let mode = scratch(addr::OPERATING_MODE, 1, false);
                     if mode == 3 {
-                        let lo = get(&scratch, addr::MIN_POSITION_LIMIT, 4, false);
-                        let hi = get(&scratch, addr::MAX_POSITION_LIMIT, 4, false);
+                        let lo = scratch(addr::MIN_POSITION_LIMIT, 4, false);
+                        let hi = scratch(addr::MAX_POSITION_LIMIT, 4, false);
                         if !(lo..=hi).contains(&v) {
                             return Err(se::DATA_LIMIT);
                         }
@@ -321,7 +327,7 @@ impl Servo {
         if touched
             .iter()
             .any(|&i| lay.regs[usize::from(i)].addr == addr::TORQUE_ENABLE)
-            && scratch[usize::from(addr::TORQUE_ENABLE)] == 1
+            && scratch(addr::TORQUE_ENABLE, 1, false) == 1
             && self.hw_error() != 0
         {
             return Err(se::RESULT_FAIL); // no torque until a reboot clears the error
@@ -595,6 +601,25 @@ impl Servo {
     pub fn table_bytes(&self) -> &[u8] {
         &self.table
     }
+}
+
+/// `get` of the table `t` with `writes` (byte address, value; the last write of a byte wins)
+/// applied: what `t` would read after the write, without copying it.
+fn overlaid(t: &[u8], writes: &[(u16, u8)], addr: u16, size: u8, signed: bool) -> i64 {
+    let n = usize::from(size.min(8));
+    if usize::from(addr) + n > t.len() {
+        return 0;
+    }
+    let mut buf = [0u8; 8];
+    for (k, slot) in buf.iter_mut().enumerate().take(n) {
+        let b = addr + k as u16;
+        *slot = writes
+            .iter()
+            .rev()
+            .find(|w| w.0 == b)
+            .map_or(t[usize::from(b)], |w| w.1);
+    }
+    get(&buf, 0, n as u8, signed)
 }
 
 #[cfg(test)]
