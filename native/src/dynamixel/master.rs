@@ -30,6 +30,57 @@ pub mod outcome {
 /// that answered (`ids.len() * length` bytes, zeros for the others). The first valid
 /// status of a servo counts; bad packets are blamed on the ID they claim.
 pub fn sort_status_block(rx: &[u8], ids: &[u8], length: usize) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+    sort_whole_block(rx, ids, length).unwrap_or_else(|| sort_parsed(rx, ids, length))
+}
+
+/// `sort_status_block` of a window that is only whole, valid, unstuffed status packets of
+/// `length` data bytes, back to back (every cycle of a healthy line): each checked in
+/// place, as the parser would take it. None for anything else (the parser's turn).
+fn sort_whole_block(rx: &[u8], ids: &[u8], length: usize) -> Option<(Vec<u8>, Vec<u8>, Vec<u8>)> {
+    let size = STATUS_OVERHEAD + length;
+    if rx.is_empty() || rx.len() % size != 0 || length + 4 > p::MAX_LENGTH {
+        return None;
+    }
+    let len_field = ((length + 4) as u16).to_le_bytes();
+    let whole = rx.chunks_exact(size).all(|pkt| {
+        let crc = u16::from_le_bytes([pkt[size - 2], pkt[size - 1]]);
+        pkt[..4] == p::HEADER
+            && pkt[5..7] == len_field
+            && pkt[7] == STATUS
+            && p::find3(&pkt[7..size - 2], 0).is_none()
+            && crate::crc16::checksum(&pkt[..size - 2]) == crc
+    });
+    if !whole {
+        return None;
+    }
+    let n = ids.len();
+    let mut outcome = vec![outcome::NO_RESPONSE; n];
+    let mut detail = vec![0u8; n];
+    let mut data = vec![0u8; n * length];
+    let mut decided = vec![false; n];
+    for pkt in rx.chunks_exact(size) {
+        let Some(i) = ids.iter().position(|&s| s == pkt[4]) else {
+            continue;
+        };
+        if decided[i] {
+            continue;
+        }
+        decided[i] = true;
+        let error = pkt[8];
+        if error & 0x7F != 0 {
+            outcome[i] = outcome::STATUS_ERROR;
+            detail[i] = error & 0x7F;
+        } else {
+            outcome[i] = outcome::OK;
+            detail[i] = error;
+            data[i * length..(i + 1) * length].copy_from_slice(&pkt[9..9 + length]);
+        }
+    }
+    Some((outcome, detail, data))
+}
+
+/// `sort_status_block` through the resynchronising parser: any bytes at all.
+fn sort_parsed(rx: &[u8], ids: &[u8], length: usize) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
     let n = ids.len();
     let mut outcome = vec![outcome::NO_RESPONSE; n];
     let mut detail = vec![0u8; n];
@@ -730,7 +781,34 @@ mod tests {
         assert_eq!(&data[..2], &[1, 2]);
     }
 
+    /// Status packets from `sids` (error byte, data of `length` bytes each), back to back.
+    fn block(answers: &[(u8, u8, Vec<u8>)]) -> Vec<u8> {
+        answers
+            .iter()
+            .flat_map(|(sid, err, data)| encode_status(*sid, *err, data).unwrap())
+            .collect()
+    }
+
     proptest! {
+        #[test]
+        fn whole_blocks_sort_as_the_parser_sorts(
+            answers in proptest::collection::vec(
+                (0u8..8, prop_oneof![Just(0u8), Just(0x80u8), any::<u8>()],
+                 proptest::collection::vec(prop_oneof![Just(0xFFu8), Just(0xFDu8), any::<u8>()], 4)),
+                0..10),
+            ids in proptest::collection::vec(0u8..8, 0..8),
+            flip in proptest::option::of((any::<usize>(), 0u8..8)),
+        ) {
+            let mut rx = block(&answers);
+            if let Some((at, bit)) = flip {
+                if !rx.is_empty() {
+                    let k = at % rx.len();
+                    rx[k] ^= 1 << bit;
+                }
+            }
+            prop_assert_eq!(sort_status_block(&rx, &ids, 4), sort_parsed(&rx, &ids, 4));
+        }
+
         #[test]
         fn never_panics(rx in proptest::collection::vec(any::<u8>(), 0..300), ids in proptest::collection::vec(any::<u8>(), 0..12), n in 0usize..40) {
             let (o, d, data) = sort_status_block(&rx, &ids, n);

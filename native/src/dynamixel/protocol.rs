@@ -91,7 +91,7 @@ impl PacketError {
 
 /// Occurrences of FF FF FD cannot overlap (FD != FF), so a left-to-right scan is exactly
 /// the byte-by-byte rule of the e-Manual.
-fn find3(hay: &[u8], from: usize) -> Option<usize> {
+pub fn find3(hay: &[u8], from: usize) -> Option<usize> {
     hay.get(from..)?
         .windows(3)
         .position(|w| w == STUFF_FROM)
