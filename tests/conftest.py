@@ -30,12 +30,16 @@ LOADED_TIMEOUT_S = 300
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     here = Path(__file__).parent
     for item in items:
-        if item.get_closest_marker("timeout") is not None:
-            continue
         path = Path(str(item.path))
         rel = path.relative_to(here).as_posix() if path.is_relative_to(here) else ""
-        bound = SPAWNING_TIMEOUT_S if rel.startswith(SPAWNING) else LOADED_TIMEOUT_S
-        item.add_marker(pytest.mark.timeout(bound))
+        spawning = rel.startswith(SPAWNING) or item.get_closest_marker("zenoh") is not None
+        if spawning:
+            # CI runs these alone, after the rest ran on two workers (.ci/run, README): their
+            # waits on other processes are what a busy 2-core machine makes flaky.
+            item.add_marker(pytest.mark.spawning)
+        if item.get_closest_marker("timeout") is None:
+            bound = SPAWNING_TIMEOUT_S if spawning else LOADED_TIMEOUT_S
+            item.add_marker(pytest.mark.timeout(bound))
 
 
 @pytest.fixture(autouse=True)
