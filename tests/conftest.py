@@ -5,12 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 
 # Deterministic and unhurried: the same examples on every run and machine (a failure is
 # reproducible from the log), and no per-example deadline, which a shared, noisy machine's
-# pauses of tens of ms would trip at random. pytest-timeout still bounds every test.
-settings.register_profile("eica", derandomize=True, deadline=None, database=None)
+# pauses of tens of ms would trip at random. For the same reason no too_slow health check: it
+# times the drawing of inputs (tests/zenoh/test_codec_fast_path.py failed it at load ~12, one
+# draw taking 47 s). pytest-timeout still bounds every test.
+settings.register_profile("eica", derandomize=True, deadline=None, database=None,
+                          suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("eica")
 
 
