@@ -5,12 +5,15 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 
 # Deterministic and unhurried: the same examples on every run and machine (a failure is
 # reproducible from the log), and no per-example deadline, which a shared, noisy machine's
-# pauses of tens of ms would trip at random. pytest-timeout still bounds every test.
-settings.register_profile("eica", derandomize=True, deadline=None, database=None)
+# pauses of tens of ms would trip at random. For the same reason no too_slow health check: it
+# times the drawing of inputs (tests/zenoh/test_codec_fast_path.py failed it at load ~12, one
+# draw taking 47 s). pytest-timeout still bounds every test.
+settings.register_profile("eica", derandomize=True, deadline=None, database=None,
+                          suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("eica")
 
 
@@ -30,12 +33,16 @@ LOADED_TIMEOUT_S = 300
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     here = Path(__file__).parent
     for item in items:
-        if item.get_closest_marker("timeout") is not None:
-            continue
         path = Path(str(item.path))
         rel = path.relative_to(here).as_posix() if path.is_relative_to(here) else ""
-        bound = SPAWNING_TIMEOUT_S if rel.startswith(SPAWNING) else LOADED_TIMEOUT_S
-        item.add_marker(pytest.mark.timeout(bound))
+        spawning = rel.startswith(SPAWNING) or item.get_closest_marker("zenoh") is not None
+        if spawning:
+            # CI runs these alone, after the rest ran on two workers (.ci/run, README): their
+            # waits on other processes are what a busy 2-core machine makes flaky.
+            item.add_marker(pytest.mark.spawning)
+        if item.get_closest_marker("timeout") is None:
+            bound = SPAWNING_TIMEOUT_S if spawning else LOADED_TIMEOUT_S
+            item.add_marker(pytest.mark.timeout(bound))
 
 
 @pytest.fixture(autouse=True)
