@@ -105,3 +105,13 @@ def test_relative_certificate_paths_are_read_from_the_config_folder(
     monkeypatch.chdir(tmp_path)  # not the config's folder
     s = ZenohSettings.from_mapping({"tls": {"root_ca": "certs/ca.pem"}}, str(config))
     assert s.tls is not None and s.tls.root_ca == str(folder / "certs" / "ca.pem")
+
+
+def test_a_router_does_not_wait_for_scouting_unless_its_config_says_so() -> None:
+    from transports.zenoh.router import router_settings
+
+    # zenoh's open waits scouting/delay (500 ms) by default; a launch's nodes wait on it.
+    assert zget(router_settings(ZenohSettings()), "scouting/delay") == 0
+    assert zget(ZenohSettings(), "scouting/delay") is None  # nodes keep zenoh's default
+    own = ZenohSettings(extra={"scouting/delay": 250})
+    assert zget(router_settings(own), "scouting/delay") == 250

@@ -26,13 +26,20 @@ log = structlog.get_logger(__name__)
 
 #: loopback only unless told otherwise: a router must be opened to the network on purpose
 DEFAULT_LISTEN = ("tcp/127.0.0.1:7447",)
+#: zenoh keys a router gets unless its config sets them. zenoh's ``open`` waits
+#: ``scouting/delay`` (500 ms by default) before it returns, and the nodes of a launch
+#: wait for the router; a router connects to no one, it has nothing to wait for (its open
+#: took 0.50 s, now under 0.01 s).
+ROUTER_EXTRA = {"scouting/delay": 0}
 
 
 def router_settings(base: ZenohSettings | None = None,
                     listen: Sequence[str] = ()) -> ZenohSettings:
     """``base`` (a node config's settings) turned into a router's: listen, connect nowhere."""
-    return dataclasses.replace(base or ZenohSettings(), mode="router", connect=(),
-                               listen=tuple(listen) or DEFAULT_LISTEN)
+    base = base or ZenohSettings()
+    return dataclasses.replace(base, mode="router", connect=(),
+                               listen=tuple(listen) or DEFAULT_LISTEN,
+                               extra={**ROUTER_EXTRA, **base.extra})
 
 
 async def serve_router(settings: ZenohSettings, on_ready: Callable[[str], None] | None = None,
