@@ -22,7 +22,7 @@ from typing import Any
 
 import pytest
 from deploy_helpers import PATIENCE_S, Procs, distributed_config, eica, router_cmd, wait_until
-from zenoh_helpers import Child, Hosts, NamespacesUnavailable, two_hosts
+from zenoh_helpers import Child, Hosts, hosts_or_skip
 
 pytestmark = pytest.mark.zenoh
 
@@ -37,11 +37,7 @@ COMMAND_KEY = "eica/demo/command/head"
 
 @pytest.fixture
 def hosts() -> Iterator[Hosts]:
-    try:
-        with two_hosts(232) as made:
-            yield made
-    except NamespacesUnavailable as exc:
-        pytest.skip(str(exc))
+    yield from hosts_or_skip(232)
 
 
 def _events(child: Child, into: list[dict[str, Any]]) -> list[dict[str, Any]]:

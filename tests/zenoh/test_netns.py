@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable, Iterator
 
 import pytest
-from zenoh_helpers import PATIENCE_S, Child, Hosts, NamespacesUnavailable, two_hosts
+from zenoh_helpers import PATIENCE_S, Child, Hosts, hosts_or_skip
 
 pytestmark = pytest.mark.zenoh
 
@@ -26,11 +26,7 @@ RETRY = {"period_init_ms": 100, "period_max_ms": 500, "period_increase_factor": 
 
 @pytest.fixture
 def hosts() -> Iterator[Hosts]:
-    try:
-        with two_hosts(231) as made:
-            yield made
-    except NamespacesUnavailable as exc:
-        pytest.skip(str(exc))
+    yield from hosts_or_skip(231)
 
 
 def test_link_loss_is_noticed_within_the_lease_and_traffic_resumes(

@@ -17,10 +17,9 @@ from zenoh_helpers import (
     PATIENCE_S,
     Child,
     Hosts,
-    NamespacesUnavailable,
     child_env,
     free_port,
-    two_hosts,
+    hosts_or_skip,
 )
 
 pytestmark = pytest.mark.zenoh
@@ -107,11 +106,7 @@ STALL_S = 3.0     # a loaded 2-core machine's hiccups stay well under the linger
 
 @pytest.fixture
 def hosts() -> Iterator[Hosts]:
-    try:
-        with two_hosts(233) as made:
-            yield made
-    except NamespacesUnavailable as exc:
-        pytest.skip(str(exc))
+    yield from hosts_or_skip(233)
 
 
 def test_peers_lost_with_a_host_do_not_stall_a_node_receiving_from_the_others(

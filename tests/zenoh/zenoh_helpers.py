@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import anyio
+import pytest
 
 from eica_async import Codec, Sample
 from transports.zenoh import ZenohSettings, ZenohTransport
@@ -182,6 +183,17 @@ def two_hosts(net: int) -> Iterator[Hosts]:
     finally:
         for ns in (hosts.ns_a, hosts.ns_b):  # deleting a namespace deletes its end of the veth
             subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=10)
+
+
+
+def hosts_or_skip(net: int) -> Iterator[Hosts]:
+    """For a fixture, ``yield from hosts_or_skip(N)``: two hosts, or the test skipped where
+    namespaces cannot be made."""
+    try:
+        with two_hosts(net) as made:
+            yield made
+    except NamespacesUnavailable as exc:
+        pytest.skip(str(exc))
 
 
 # A status key, not a sensor one: a probe still in flight when ``synced`` returns lands in
