@@ -95,12 +95,17 @@ class ScenarioPlayer(Process):
         self._rate, self._positions, self._valid = s.rate_hz, s.positions, s.valid
 
     async def step(self) -> None:
-        # the hot path of the swarm (460 steps a second): locals, no dict lookups
-        s, now, publish = self.scenario, self.ctx.clock.now(), self.ctx.bus.publish
-        i = math.floor(now * self._rate + 1e-9)
-        if i >= self.frames:
-            return
-        publish(self._markers_key, MarkerFrame(now, self._positions[i], self._valid[i]))
+        # One frame per tick served, stamped with the tick's own time: a late loop's skipped
+        # ticks are published here too, so none is lost (decision 0217). In virtual time
+        # the one tick is ``now``.
+        s, publish = self.scenario, self.ctx.bus.publish
+        due = self.ctx.due_ticks() or [self.ctx.clock.now()]
+        rate, positions, valid, key = self._rate, self._positions, self._valid, self._markers_key
+        for now in due:
+            i = math.floor(now * rate + 1e-9)
+            if i >= self.frames:
+                return
+            publish(key, MarkerFrame(now, positions[i], valid[i]))
         if self._track is not None:
             self._publish_track(now)
         if now < self._sound_next and now < self._note_next and now < self._layout_next:

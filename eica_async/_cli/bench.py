@@ -14,7 +14,14 @@ import anyio
 from .._core import runner
 from .._core.bus import Overflow, Stream
 from .._core.clock import Clock, RealClock, VirtualClock
-from .._core.config import ActorSpec, ChannelSpec, IntegratorSpec, SwarmConfig, SwarmSpec
+from .._core.config import (
+    ActorSpec,
+    ChannelSpec,
+    IntegratorSpec,
+    SchedulingSpec,
+    SwarmConfig,
+    SwarmSpec,
+)
 from .._core.executer import Executer
 from .._core.kinds import MotorPlan, Process, Reflex
 from .._core.messages import ReflexAction, Sample
@@ -99,8 +106,11 @@ KINDS = {"b.idle": Idle, "b.send": Sender, "b.recv": Receiver, "b.stim": Stimulu
          "b.reflex": FastReflex, "b.exec": LatencyExecuter, "b.plan": Plan}
 
 
-def _config(actors: list[ActorSpec], integrator: IntegratorSpec | None = None) -> SwarmConfig:
-    return SwarmConfig(swarm=SwarmSpec(robot="bench"), actors=tuple(actors), integrator=integrator)
+def _config(actors: list[ActorSpec], integrator: IntegratorSpec | None = None,
+            slack_s: float | None = None) -> SwarmConfig:
+    scheduling = SchedulingSpec() if slack_s is None else SchedulingSpec(timer_slack_s=slack_s)
+    return SwarmConfig(swarm=SwarmSpec(robot="bench"), actors=tuple(actors),
+                       integrator=integrator, scheduling=scheduling)
 
 
 def _node(config: SwarmConfig, clock: Clock) -> Node:
@@ -135,8 +145,9 @@ async def _inproc(seconds: float) -> dict[str, float]:
 
 
 async def _timers(seconds: float) -> dict[str, float]:
+    # exact deadlines: these figures are the loop's timer precision (decision 0217)
     cfg = _config([ActorSpec("b.idle", "t50", rate_hz=50.0),
-                   ActorSpec("b.idle", "t460", rate_hz=460.0)])
+                   ActorSpec("b.idle", "t460", rate_hz=460.0)], slack_s=0.0)
     node = _node(cfg, RealClock())
     cpu0, wall0 = time.process_time(), time.perf_counter()
     async with anyio.create_task_group() as tg:

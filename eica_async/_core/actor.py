@@ -95,6 +95,9 @@ class ActorContext:
     end: Callable[[str, Any], None] | None = None
     #: the config's integrator, whose liveliness an executer watches (``Executer.commander``)
     commander: str = "integrator"
+    #: the deadlines the periodic step now running serves, oldest first: ticks a late loop
+    #: skipped, then its own (``Ticking.due``); empty outside a node
+    due_ticks: Callable[[], list[float]] = list
 
 
 _ACTION_CATEGORIES = frozenset({Category.ACTION, Category.REFLEX})

@@ -5,6 +5,11 @@ attentionality 0 means dormant. Deadlines are absolute (anchor + k × period,
 computed, never accumulated, so they do not drift), and a step that runs past
 its next deadline skips the ticks it missed instead of bursting to catch up;
 both are counted.
+
+In real time a node may round its timer wake-ups up onto a grid of ``slack``
+seconds (``slot_of``; decision 0217), so that the ticks of many actors due within
+one slot run in one wake-up of the loop. A tick the slack delays is on time: only
+ticks whose slot had passed when the previous step ended are skipped.
 """
 
 from __future__ import annotations
@@ -28,6 +33,8 @@ class Ticking:
     ticks: int = 0
     overruns: int = 0       # steps that ran past their next deadline
     skipped: int = 0        # ticks those overruns cost
+    #: ticks skipped just before ``next_deadline`` (``due`` lists them for a catch-up)
+    missed: int = 0
     generation: int = 0     # bumped on every reschedule; stale heap entries carry an old one
     #: derived from the attentionality; kept so the hot path does not recompute it
     period_s: float | None = None
@@ -54,9 +61,13 @@ class Ticking:
         if self.period_s is not None:
             due = now if self.last_tick is None else max(now, self.last_tick + self.period_s)
             self.anchor, self.k, self.next_deadline = due, 0, due
+        self.missed = 0
 
-    def after_step(self, deadline: float, now: float) -> None:
-        """Advance the grid from the deadline just served, skipping what ``now`` has passed."""
+    def after_step(self, deadline: float, now: float, due_until: float = -math.inf) -> None:
+        """Advance the grid from the deadline just served, skipping what ``now`` has passed.
+
+        A next tick at or before ``due_until`` (the end of the slot being served, under a
+        timer slack) is due in this same wake-up, not missed."""
         self.ticks += 1
         self.last_tick = deadline
         period = self.period_s
@@ -66,10 +77,11 @@ class Ticking:
             self.anchor, self.k = deadline, 0
         self.k += 1
         nxt = self.anchor + self.k * period
-        if nxt <= now:
+        if due_until < nxt <= now:
             self._skip(now, period)
         else:
             self.next_deadline = nxt
+            self.missed = 0
 
     def _skip(self, now: float, period: float) -> None:
         assert self.anchor is not None
@@ -79,7 +91,44 @@ class Ticking:
         self.k += missed
         if self.anchor + self.k * period <= now:  # float rounding at exact multiples
             self.k += 1
+            missed += 1
+        self.missed = missed
         self.next_deadline = self.anchor + self.k * period
+
+    def due(self) -> list[float]:
+        """The deadlines the step now running serves: the ticks skipped just before it
+        (a late loop, an overrun), oldest first, then its own (``last_tick``). A source
+        that must not lose samples (the scenario player) publishes one for each."""
+        if self.last_tick is None:
+            return []
+        if not self.missed or self.anchor is None or self.period_s is None:
+            return [self.last_tick]
+        a, p, k = self.anchor, self.period_s, self.k
+        return [*(a + (k - m) * p for m in range(self.missed, 0, -1)), self.last_tick]
 
     def rate_hz(self) -> float:
         return 0.0 if self.period_s is None else 1.0 / self.period_s
+
+
+def slot_of(deadline: float, slack: float) -> float:
+    """When a timer for ``deadline`` wakes under ``slack``: the deadline rounded up onto the
+    grid of ``slack`` seconds from the clock's origin (0 on its time line), so every node
+    of one launch, sharing that origin, shares the grid. ``slack`` 0: the deadline itself.
+    A deadline a hair past a grid line (float rounding of ``anchor + k * period``) stays
+    on it rather than waiting a whole slot more."""
+    if slack <= 0.0:
+        return deadline
+    return slot_index(deadline, slack) * slack
+
+
+def slot_index(deadline: float, slack: float) -> int:
+    """The number of the slot (of ``slack`` > 0 seconds) whose timer serves ``deadline``."""
+    return math.ceil(deadline / slack - 1e-9)
+
+
+def slot_floor(t: float, slack: float) -> float:
+    """The last grid line at or before ``t`` (``t`` itself without slack): a tick whose
+    slot is at or before it woke late."""
+    if slack <= 0.0:
+        return t
+    return math.floor(t / slack + 1e-9) * slack

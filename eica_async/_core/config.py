@@ -7,6 +7,7 @@ checked against the ``Params`` dataclass of the actor's registered kind.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -92,6 +93,17 @@ class SchedulingSpec:
     max_period_s: float = 60.0
     #: how often each node publishes its actors' status (``eica status``)
     status_period_s: float = 1.0
+    #: s: real time only: timer wake-ups are rounded up onto a grid of this many seconds
+    #: from the clock's origin, so the ticks due in one slot share one wake-up; a tick may
+    #: run up to this much late (0: exact deadlines); wakes by a message are never delayed
+    #: [choice: the servo line's 5 ms cycle, the soonest a command moves a servo; decision
+    #: 0217]
+    timer_slack_s: float = 0.005
+
+    def __post_init__(self) -> None:
+        # a slack is latency every tick may pay: beyond 0.1 s it is a slower rate, not slack
+        require(math.isfinite(self.timer_slack_s) and 0.0 <= self.timer_slack_s <= 0.1,
+                "scheduling", "timer_slack_s", "seconds in [0, 0.1]", self.timer_slack_s)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

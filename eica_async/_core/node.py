@@ -73,7 +73,8 @@ class Node:
         if isinstance(clock, VirtualClock):
             self.scheduler = VirtualScheduler(clock, self.supervisor.step)
         else:
-            self.scheduler = RealScheduler(clock, self.supervisor.step)
+            self.scheduler = RealScheduler(clock, self.supervisor.step,
+                                           config.scheduling.timer_slack_s)
         self.rejected_control = 0
         #: creates for a name already running with the same spec (a re-announcement)
         self.repeated_creates = 0
@@ -194,6 +195,7 @@ class Node:
         ticking = Ticking(1.0 / rate, attention, sched.min_period_s, sched.max_period_s,
                           next_deadline=self.clock.now())
         h = Handle(spec, cls, params, ctx, actor, ticking)
+        ctx.due_ticks = ticking.due
         ctx.wake = lambda: self.scheduler.wake(h)
         ctx.end = self.end_run
         return h

@@ -9,7 +9,11 @@ steps in (deadline, insertion) order the same inputs give the same outputs.
 
 Real time gives every actor its own anyio task that sleeps until its absolute
 deadline or until something wakes it (an attentionality change, a message on a
-waking stream), so an actor blocked in I/O holds up no one else.
+waking stream), so an actor blocked in I/O holds up no one else. Under a timer
+slack (``[scheduling] timer_slack_s``, decision 0217) the timed wake-ups are
+rounded up onto a grid of slots, and one timer per slot wakes every actor due in
+it, in deadline order: one loop wake-up for many actors' ticks. Wakes stay
+immediate.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from typing import TYPE_CHECKING
 import anyio
 import anyio.lowlevel
 
+from .attention import slot_floor, slot_index, slot_of
 from .clock import Clock, VirtualClock
 
 if TYPE_CHECKING:
@@ -55,13 +60,17 @@ class Scheduler(ABC):
     async def drive(self, h: Handle) -> None:
         """Run in the actor's own task until the actor is dropped or the node stops."""
 
-    async def _periodic(self, h: Handle, deadline: float) -> None:
+    async def _periodic(self, h: Handle, deadline: float, slack: float = 0.0) -> None:
         t = h.ticking
         generation = t.generation
         t.last_tick = deadline
         await self._step(h)
         if t.generation == generation:  # a change during the step already rescheduled
-            t.after_step(deadline, self.clock.now())
+            if slack:  # late only past a slot that has gone by; this slot's ticks are due
+                t.after_step(deadline, slot_floor(self.clock.now(), slack),
+                             slot_of(deadline, slack))
+            else:
+                t.after_step(deadline, self.clock.now())
         else:
             t.ticks += 1
 
@@ -134,6 +143,16 @@ class VirtualScheduler(Scheduler):
 
 
 class RealScheduler(Scheduler):
+    def __init__(self, clock: Clock, step: StepFn, slack: float = 0.0) -> None:
+        super().__init__(clock, step)
+        #: timer slack (s): timed wake-ups are rounded up onto this grid (0: exact)
+        self.slack = slack
+        #: slot index -> the waits it ends: (deadline, insertion, future)
+        self._slots: dict[int, list[tuple[float, int, asyncio.Future[None]]]] = {}
+        self._seq = 0
+        #: slot timers that fired (a figure for ``eica bench``)
+        self.slot_wakeups = 0
+
     def reschedule(self, h: Handle) -> None:
         h.poke()
 
@@ -146,12 +165,15 @@ class RealScheduler(Scheduler):
         is asyncio's own future and timer: an anyio ``Event`` and ``move_on_after`` each
         tick cost several times the wait itself (a 500 Hz actor doing nothing took 12% of
         a core on a loaded machine); anyio's are kept for another backend (trio)."""
+        slack = self.slack
         try:
             loop = asyncio.get_running_loop()
         except RuntimeError:
-            wait = functools.partial(_wait_anyio, h)
+            wait: Callable[[float | None, float], Awaitable[bool]] = functools.partial(
+                _wait_anyio, h)
         else:
-            wait = functools.partial(_wait, h, loop)
+            wait = (functools.partial(self._wait_slot, h, loop) if slack
+                    else functools.partial(_wait, h, loop))
         clock = self.clock
         while not h.is_dropped:
             h.poked = False
@@ -161,18 +183,54 @@ class RealScheduler(Scheduler):
                 continue
             period = h.ticking.period()
             if period is None:
-                await wait(None)
+                await wait(None, 0.0)
                 continue
             deadline = h.ticking.next_deadline
-            delay = deadline - clock.now()
-            if delay > 0 and await wait(clock.to_real(delay)):
+            due = slot_of(deadline, slack)
+            delay = due - clock.now()
+            if delay > 0 and await wait(clock.to_real(delay), deadline):
                 continue  # poked: attentionality, a wake or a drop changed the plan
             if h.lateness is not None:
                 h.lateness.append(clock.now() - deadline)
-            await self._periodic(h, deadline)
+            await self._periodic(h, deadline, slack)
+
+    async def _wait_slot(self, h: Handle, loop: asyncio.AbstractEventLoop,
+                         after_s: float | None, deadline: float) -> bool:
+        """``_wait_at`` on the slot's shared timer: ``after_s`` ends at the slot's start."""
+        if h.poked:
+            return True
+        fut: asyncio.Future[None] = loop.create_future()
+        h.waiter = fut
+        if after_s is not None:
+            n = slot_index(deadline, self.slack)
+            waits = self._slots.get(n)
+            if waits is None:
+                waits = self._slots[n] = []
+                loop.call_later(after_s, self._fire, n)
+            self._seq += 1
+            waits.append((deadline, self._seq, fut))
+        try:
+            await fut
+        finally:
+            h.waiter = None
+        return h.poked
+
+    def _fire(self, n: int) -> None:
+        """Slot ``n`` has come: end its waits in deadline order (their tasks run in the
+        order their futures complete, all in the loop's next pass)."""
+        self.slot_wakeups += 1
+        waits = self._slots.pop(n, ())
+        for _, _, fut in sorted(waits, key=_deadline_order):
+            if not fut.done():  # else poked or cancelled since
+                fut.set_result(None)
 
 
-async def _wait(h: Handle, loop: asyncio.AbstractEventLoop, after_s: float | None) -> bool:
+def _deadline_order(wait: tuple[float, int, object]) -> tuple[float, int]:
+    return wait[0], wait[1]
+
+
+async def _wait(h: Handle, loop: asyncio.AbstractEventLoop, after_s: float | None,
+                _deadline: float = 0.0) -> bool:
     """Until ``after_s`` real seconds pass or ``h`` is poked; whether it was poked."""
     if h.poked:
         return True
@@ -188,7 +246,7 @@ async def _wait(h: Handle, loop: asyncio.AbstractEventLoop, after_s: float | Non
     return h.poked
 
 
-async def _wait_anyio(h: Handle, after_s: float | None) -> bool:
+async def _wait_anyio(h: Handle, after_s: float | None, _deadline: float = 0.0) -> bool:
     """``_wait`` on anyio's primitives, for a backend other than asyncio."""
     if h.poked:
         return True
