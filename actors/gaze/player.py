@@ -93,6 +93,7 @@ class ScenarioPlayer(Process):
         self.frames = len(s.positions)
         self._markers_key = self._keys["markers"]
         self._rate, self._positions, self._valid = s.rate_hz, s.positions, s.valid
+        self._last_tick = -math.inf
 
     async def step(self) -> None:
         # One frame per tick served, stamped with the tick's own time: a late loop's skipped
@@ -102,10 +103,13 @@ class ScenarioPlayer(Process):
         due = self.ctx.due_ticks() or [self.ctx.clock.now()]
         rate, positions, valid, key = self._rate, self._positions, self._valid, self._markers_key
         for now in due:
+            if now <= self._last_tick:  # served already (a step off the grid repeats it)
+                continue
             i = math.floor(now * rate + 1e-9)
             if i >= self.frames:
                 return
             publish(key, MarkerFrame(now, positions[i], valid[i]))
+            self._last_tick = now
         if self._track is not None:
             self._publish_track(now)
         if now < self._sound_next and now < self._note_next and now < self._layout_next:

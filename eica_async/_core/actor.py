@@ -96,7 +96,8 @@ class ActorContext:
     #: the config's integrator, whose liveliness an executer watches (``Executer.commander``)
     commander: str = "integrator"
     #: the deadlines the periodic step now running serves, oldest first: ticks a late loop
-    #: skipped, then its own (``Ticking.due``); empty outside a node
+    #: skipped, then its own (``Ticking.due``; a step woken off the grid sees the last
+    #: periodic step's again); empty outside a node
     due_ticks: Callable[[], list[float]] = list
 
 

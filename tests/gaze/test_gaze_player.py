@@ -94,6 +94,8 @@ def test_one_tick_is_the_frame_at_its_time_as_before(scenario: Scenario) -> None
         ticking.after_step(d, d)
     stamps = [f.stamp for f in _frames(bus)]
     assert stamps == [k * (1.0 / 92.0) for k in range(20)]  # the tick's time, bit for bit
+    _step(player)  # a step off the grid (a wake) sees the last tick again: no repeat
+    assert len(_frames(bus)) == 20
     # outside a node (no ticks) the frame is the one at the clock's time
     alone, bus2, clock2 = _player(scenario, None)
     clock2._now = 0.25
