@@ -147,8 +147,9 @@ class RealScheduler(Scheduler):
         super().__init__(clock, step)
         #: timer slack (s): timed wake-ups are rounded up onto this grid (0: exact)
         self.slack = slack
-        #: slot index -> the waits it ends: (deadline, insertion, future)
-        self._slots: dict[int, list[tuple[float, int, asyncio.Future[None]]]] = {}
+        #: slot index -> the waits it ends, one per actor (a poked wait's next replaces it,
+        #: so an actor woken often leaves no trail): (deadline, insertion, future)
+        self._slots: dict[int, dict[Handle, tuple[float, int, asyncio.Future[None]]]] = {}
         self._seq = 0
         #: slot timers that fired (a figure for ``eica bench``)
         self.slot_wakeups = 0
@@ -196,7 +197,7 @@ class RealScheduler(Scheduler):
 
     async def _wait_slot(self, h: Handle, loop: asyncio.AbstractEventLoop,
                          after_s: float | None, deadline: float) -> bool:
-        """``_wait_at`` on the slot's shared timer: ``after_s`` ends at the slot's start."""
+        """``_wait`` on the slot's shared timer: ``after_s`` ends at the slot's start."""
         if h.poked:
             return True
         fut: asyncio.Future[None] = loop.create_future()
@@ -205,10 +206,10 @@ class RealScheduler(Scheduler):
             n = slot_index(deadline, self.slack)
             waits = self._slots.get(n)
             if waits is None:
-                waits = self._slots[n] = []
+                waits = self._slots[n] = {}
                 loop.call_later(after_s, self._fire, n)
             self._seq += 1
-            waits.append((deadline, self._seq, fut))
+            waits[h] = (deadline, self._seq, fut)
         try:
             await fut
         finally:
@@ -219,8 +220,10 @@ class RealScheduler(Scheduler):
         """Slot ``n`` has come: end its waits in deadline order (their tasks run in the
         order their futures complete, all in the loop's next pass)."""
         self.slot_wakeups += 1
-        waits = self._slots.pop(n, ())
-        for _, _, fut in sorted(waits, key=_deadline_order):
+        waits = self._slots.pop(n, None)
+        if waits is None:
+            return
+        for _, _, fut in sorted(waits.values(), key=_deadline_order):
             if not fut.done():  # else poked or cancelled since
                 fut.set_result(None)
 

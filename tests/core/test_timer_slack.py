@@ -202,3 +202,32 @@ def test_a_message_wake_is_not_delayed_by_the_slack() -> None:
     woken = [r for r in ran if r[1] < 0]
     assert [r[0] for r in woken] == ["b"]
     assert woken[0][2] == pytest.approx(0.0062)  # at once, not at the 10 ms slot
+
+
+def test_an_actor_woken_often_keeps_one_wait_in_its_slot() -> None:
+    time = _FakeTime()
+    loop = asyncio.SelectorEventLoop(_FakeSelector(time))
+    loop.time = lambda: time.t  # type: ignore[method-assign]
+    seen: list[int] = []
+    steps: list[float] = []
+
+    async def step(h: Handle) -> None:
+        steps.append(time.t)
+
+    async def main() -> None:
+        sched = RealScheduler(_FakeClock(time), step, 0.005)
+        h = _handle("often", 0.1, 0.0045)  # its tick waits for the 5 ms slot (index 1)
+        for k in range(50):  # fifty wakes before it, each a step and a new wait
+            loop.call_at(0.001 + k * 0.00005, sched.wake, h)
+        loop.call_at(0.0049, lambda: seen.append(len(sched._slots[1])))
+        task = asyncio.ensure_future(sched.drive(h))
+        await asyncio.sleep(0.01)
+        h.drop()
+        await asyncio.wait_for(task, 1.0)
+
+    try:
+        loop.run_until_complete(main())
+    finally:
+        loop.close()
+    assert seen == [1]
+    assert len(steps) == 51 and steps[-1] == pytest.approx(0.005)  # 50 wakes, then its tick
