@@ -479,3 +479,46 @@ class SpectralVad:
         """The tracked band energy (NaN before the first frame)."""
     @property
     def frames(self) -> int: ...
+
+class GovernorCore:
+    """The safety governor's per-joint state and step (native/src/safety.rs;
+    ``actors/robovie/safety.py``'s ``SafetyGovernor`` holds one): limits ``lo``, ``hi``
+    rad, ``vmax`` rad/s, ``amax`` rad/s², the start ``q0`` rad (within the limits), one value
+    per joint each; the watchdog's ``watchdog_s`` s; steps shorter than ``min_dt_s`` s are
+    ignored. Times in s. A wrong length or a joint index out of range is a ``ValueError``."""
+
+    def __init__(self, lo: Sequence[float], hi: Sequence[float], vmax: Sequence[float],
+                 amax: Sequence[float], q0: Sequence[float], watchdog_s: float,
+                 min_dt_s: float) -> None: ...
+    def __len__(self) -> int: ...
+    def command(self, now: float, indices: Sequence[int], values: Sequence[float]) -> int:
+        """Integrated targets ``values`` rad of joints ``indices``, clamped into the limits
+        (a NaN holds); feeds the watchdog. Returns how many were clamped."""
+    def reflex(self, now: float, indices: Sequence[int], values: Sequence[float],
+               hold_s: float) -> int:
+        """Reflex targets, clamped, winning until ``now + hold_s``; feeds the watchdog.
+        Returns how many were clamped."""
+    def drop_targets(self) -> None:
+        """No targets on either path: every joint brakes to a stop."""
+    def reset(self, now: float, current: Sequence[float] | None = None) -> None:
+        """Restart every joint at ``current`` (n,) rad (a non-finite value, or None: where
+        it is commanded), at rest, no targets; the watchdog holds until a fresh command."""
+    def track_faults(self, error: Sequence[bool], positions: Sequence[float]) -> None:
+        """(n,) hardware-error flags and measured positions rad: a joint whose error
+        cleared restarts where it is (no motion); a faulted joint holds."""
+    def step(self, now: float) -> tuple[tuple[float, ...], tuple[float, ...],
+                                        tuple[int, ...], int]:
+        """One cycle: (q (n,) rad within the limits, v (n,) rad/s, the indices of the
+        joints restarted, in order, the watchdog: 0 fed, 1 holding, 2 tripped now)."""
+    @property
+    def q(self) -> tuple[float, ...]:
+        """The commanded positions (n,) rad."""
+    @property
+    def v(self) -> tuple[float, ...]:
+        """The commanded velocities (n,) rad/s."""
+    @property
+    def watchdog_tripped(self) -> bool: ...
+    @property
+    def watchdog_s(self) -> float: ...
+    @watchdog_s.setter
+    def watchdog_s(self, value: float) -> None: ...

@@ -13,6 +13,7 @@ pub mod head;
 pub mod humanhead;
 pub mod kinematics;
 pub mod pyfloat;
+pub mod safety;
 pub mod scene;
 pub mod speech;
 
@@ -26,3 +27,5 @@ mod py_gaze;
 mod py_kinematics;
 #[cfg(feature = "python")]
 mod py_master;
+#[cfg(feature = "python")]
+mod py_safety;

@@ -23,5 +23,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     crate::py_master::register(m)?;
     crate::py_kinematics::register(m)?;
     crate::py_gaze::register(m)?;
+    crate::py_safety::register(m)?;
     Ok(())
 }
