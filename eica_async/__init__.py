@@ -13,20 +13,9 @@ Everything under a leading underscore (``eica_async._core``, ``eica_async._cli``
 ``transports/`` import only the public names (tests/test_import_rules.py).
 """
 
-import sys as _sys
 import typing as _typing
 
 from ._core.lazy import lazy_names as _lazy_names
-
-if "structlog" not in _sys.modules and "rich" not in _sys.modules:
-    # structlog imports rich (for tracebacks on a terminal) when it is installed: a
-    # quarter of a second of CPU in every node, router and launcher. Hidden while
-    # structlog loads (it formats tracebacks plainly then); rich stays importable.
-    _sys.modules["rich"] = None  # type: ignore[assignment]
-    try:
-        import structlog as _structlog  # noqa: F401
-    finally:
-        del _sys.modules["rich"]
 
 # Names load on first use (PEP 562): `eica router`, `eica launch` or a node that runs
 # no actor with arrays must not import every module of the runtime (numpy, the
@@ -98,6 +87,7 @@ _WHERE = {
     "build": "_core.schema",
     "channel": "_core.topics",
     "config_from_mapping": "_core.config",
+    "get_logger": "_core.logs",
     "integrate": "_core.integrator",
     "load_config": "_core.config",
     "make_node": "_core.swarm",
@@ -130,6 +120,7 @@ if _typing.TYPE_CHECKING:
     from ._core.executer import Executer
     from ._core.integrator import ActionIntegrator, integrate
     from ._core.kinds import MotorPlan, Process, Reflex
+    from ._core.logs import get_logger
     from ._core.messages import (
         Action,
         ActorStatus,
@@ -231,6 +222,7 @@ __all__ = [
     "build",
     "channel",
     "config_from_mapping",
+    "get_logger",
     "integrate",
     "load_config",
     "make_node",

@@ -11,12 +11,19 @@ import dataclasses
 from collections import defaultdict
 from typing import Any, ClassVar
 
-import structlog
-
-from eica_async import ClosedError, Codec, CodecError, Message, QoS, Transport, TransportStats
+from eica_async import (
+    ClosedError,
+    Codec,
+    CodecError,
+    Message,
+    QoS,
+    Transport,
+    TransportStats,
+    get_logger,
+)
 from eica_async.lowlevel import Handler, PresenceHandler, intersects
 
-log = structlog.get_logger("eica.transport.inproc")
+log = get_logger("eica.transport.inproc")
 
 
 class _Sub:

@@ -41,7 +41,6 @@ from typing import Any
 
 import msgpack
 import numpy as np
-import structlog
 from mcap.exceptions import EndOfFile
 from mcap.records import Channel, Footer, Message, Metadata
 from mcap.stream_reader import CRCValidationError, StreamReader
@@ -60,8 +59,9 @@ from actors.scenario.model import (
     Sound,
     intervals_array,
 )
+from eica_async import get_logger
 
-log = structlog.get_logger(__name__)
+log = get_logger(__name__)
 
 FORMAT_VERSION = "1"
 METADATA_NAME = "eica.scenario"

@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-import structlog
 
 from actors.scenario.errors import ScenarioError
 from actors.scenario.model import (
@@ -54,8 +53,9 @@ from actors.scenario.params import (
     load_config,
 )
 from actors.scenario.speech import synthesise
+from eica_async import get_logger
 
-log = structlog.get_logger(__name__)
+log = get_logger(__name__)
 
 GENERATOR_VERSION = "1"
 ACTIONS = ("press", "turn", "read")

@@ -19,12 +19,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import anyio
-import structlog
 
 from .._core import runner
 from .._core.config import SwarmConfig, TransportSpec, load_config
 from .._core.errors import EicaError, EscalationError
-from .._core.logs import configure_logging
+from .._core.logs import configure_logging, get_logger
 from .._core.plugins import of as plugin_entries
 from .._core.transport import Transport, default_kind, importable, transport_class
 from .argtypes import non_negative, positive
@@ -34,7 +33,7 @@ if TYPE_CHECKING:
     from .._core.registry import ComponentRegistry
     from .._core.swarm import TraceWriter
 
-log = structlog.get_logger("eica.cli")
+log = get_logger("eica.cli")
 
 
 def _components() -> ComponentRegistry:

@@ -33,13 +33,13 @@ from typing import Any
 
 import anyio
 import anyio.abc
-import structlog
 
 from .._core.config import SwarmConfig
 from .._core.errors import EicaError
+from .._core.logs import get_logger
 from .._core.transport import transport_class
 
-log = structlog.get_logger("eica.launch")
+log = get_logger("eica.launch")
 #: eica's exit status for a user's mistake (a bad config, an endpoint already in use)
 USAGE_EXIT = 2
 

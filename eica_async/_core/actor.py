@@ -13,11 +13,10 @@ from collections.abc import Callable
 from enum import StrEnum
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
-import structlog
-
 from .bus import Bus, Overflow, Slot, Stream
 from .clock import Clock
 from .errors import PermissionDenied
+from .logs import get_logger
 from .messages import Action, Message, ReflexAction
 from .topics import ACTOR, Category, OptionalInput, Topic, category_of, intersects
 from .transport import Subscription
@@ -125,7 +124,7 @@ class Actor:
         self.closers: list[Subscription] = []
         #: keys ``publish`` has found among the declared outputs (checked once each)
         self._declared: set[str] = set()
-        self._log = structlog.get_logger("eica.actor").bind(actor=ctx.name, kind=self.kind.value)
+        self._log = get_logger("eica.actor").bind(actor=ctx.name, kind=self.kind.value)
 
     @classmethod
     def check_params(cls, params: Any, registry: Any, file: str, path: str) -> None:

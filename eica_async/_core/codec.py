@@ -20,15 +20,15 @@ import typing
 from typing import TYPE_CHECKING, Any
 
 import msgspec
-import structlog
 
 from .errors import CodecError, MessageTooLarge, UnknownMessageType
+from .logs import get_logger
 from .messages import VERSION_FIELD, Message, MessageRegistry
 
 if TYPE_CHECKING:
     import numpy as np
 
-log = structlog.get_logger(__name__)
+log = get_logger(__name__)
 
 NDARRAY_EXT = 1
 

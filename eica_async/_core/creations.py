@@ -8,15 +8,14 @@ from __future__ import annotations
 import time
 from typing import TYPE_CHECKING
 
-import structlog
-
+from .logs import get_logger
 from .messages import CreateComponent
 from .topics import Category
 
 if TYPE_CHECKING:
     from .node import Node
 
-log = structlog.get_logger("eica.node")
+log = get_logger("eica.node")
 
 #: A node's status reporter is named ``<node>.status``; its liveliness token is the
 #: node's presence (it lives exactly as long as the node runs).

@@ -18,7 +18,6 @@ import zlib
 from typing import TYPE_CHECKING, Any, cast
 
 import anyio
-import structlog
 from anyio.abc import TaskStatus
 
 from .actor import ActorContext, Kind, SeededRng
@@ -36,6 +35,7 @@ from .creations import (
 from .errors import ConfigError, EicaError, EscalationError, InvalidParameter
 from .integrator import IntegratorParams
 from .kinds import MotorPlan, Process
+from .logs import get_logger
 from .messages import (
     ActorStatus,
     CreateComponent,
@@ -58,7 +58,7 @@ from .transport import Transport
 if TYPE_CHECKING:
     import numpy as np
 
-log = structlog.get_logger("eica.node")
+log = get_logger("eica.node")
 
 class Node:
     def __init__(self, config: SwarmConfig, registry: ComponentRegistry, transport: Transport,

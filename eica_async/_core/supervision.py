@@ -14,15 +14,15 @@ from collections.abc import Callable
 from typing import Any
 
 import anyio
-import structlog
 
 from .actor import Actor, ActorContext
 from .attention import Ticking
 from .clock import Clock
 from .config import ActorSpec, SupervisionSpec
 from .errors import EscalationError
+from .logs import get_logger
 
-log = structlog.get_logger("eica.supervision")
+log = get_logger("eica.supervision")
 
 
 @dataclasses.dataclass(eq=False)

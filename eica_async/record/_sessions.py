@@ -17,12 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import anyio
-import structlog
 
 from .._core.clock import FollowedClock, RealClock
 from .._core.codec import Codec
 from .._core.config import SwarmConfig
 from .._core.errors import ClosedError, CodecError, TransportError
+from .._core.logs import get_logger
 from .._core.messages import MessageRegistry
 from .._core.node import raise_if_refused
 from .._core.registry import ComponentRegistry
@@ -39,7 +39,7 @@ from ._recording import (
 )
 from ._replay import InputKeys, TopicDiff, diff, input_patterns, replay_config
 
-log = structlog.get_logger("eica.sessions")
+log = get_logger("eica.sessions")
 
 
 def _codec() -> Codec:

@@ -23,13 +23,11 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any, Protocol
 
-import structlog
-
-from eica_async import QoS
+from eica_async import QoS, get_logger
 
 from .settings import HandoffSizes
 
-log = structlog.get_logger(__name__)
+log = get_logger(__name__)
 
 # Drained first to last: presence changes, then traffic by priority.
 DRAIN_ORDER = (QoS.REFLEX, QoS.CONTROL, QoS.DEFAULT, QoS.SENSOR)

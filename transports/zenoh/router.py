@@ -14,15 +14,14 @@ from collections.abc import Callable, Sequence
 
 import anyio
 import anyio.abc
-import structlog
 import zenoh
 
-from eica_async import TransportError
+from eica_async import TransportError, get_logger
 
 from .settings import ZenohSettings
 from .transport import runtime_defaults
 
-log = structlog.get_logger(__name__)
+log = get_logger(__name__)
 
 #: loopback only unless told otherwise: a router must be opened to the network on purpose
 DEFAULT_LISTEN = ("tcp/127.0.0.1:7447",)

@@ -22,7 +22,6 @@ from collections.abc import Callable
 from typing import Any
 
 import anyio
-import structlog
 import zenoh
 
 from eica_async import (
@@ -33,6 +32,7 @@ from eica_async import (
     QoS,
     TransportError,
     TransportStats,
+    get_logger,
 )
 from eica_async.lowlevel import Handler, PresenceHandler, intersects, qos_of
 
@@ -40,7 +40,7 @@ from .handoff import Handoff, Inbox
 from .kind import ZenohKind
 from .settings import ZenohSettings
 
-log = structlog.get_logger(__name__)
+log = get_logger(__name__)
 
 _CC, _PRIO = zenoh.CongestionControl, zenoh.Priority
 # QoS class -> (priority, express, congestion control)
