@@ -334,8 +334,14 @@ def _print_result(node: object) -> bool:
 def cmd_node(args: argparse.Namespace) -> int:
     if args.die_with_parent is not None:
         runner.die_with_parent(args.die_with_parent)
-    registry = _components()
-    config = load_config(args.config, registry)
+    # A forked child of `eica launch` starts on the config its launcher has just checked.
+    launcher = sys.modules.get("eica_async._cli.launch")
+    checked = launcher.checked_config(args.config) if launcher is not None else None
+    if checked is not None:
+        config, registry = checked
+    else:
+        registry = _components()
+        config = load_config(args.config, registry)
     if args.group not in config.groups:
         raise EicaError(f"{args.config}: no group {args.group!r} (groups: {config.groups})")
     if not config.transport.cls.crosses_processes:
@@ -418,7 +424,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     from .launch import RUN_ENDED_EXIT, Child, launch, router_argv
 
-    config = load_config(args.config, _components())
+    registry = _components()
+    config = load_config(args.config, registry)
     cls = _crossing(config, "launching groups as processes")
     settings = config.transport.chosen
     services = []
@@ -452,7 +459,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         async with anyio.create_task_group() as tg:
             await tg.start(runner.cancel_on_signals, tg.cancel_scope)
             await launch(config, args.config, extra_argv=["--log-level", args.log_level],
-                         node_args=node_args, services=services, duration=args.duration)
+                         node_args=node_args, services=services, duration=args.duration,
+                         registry=registry)
             tg.cancel_scope.cancel()
 
     runner.run(main)

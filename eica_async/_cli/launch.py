@@ -99,6 +99,24 @@ NODE_MODULES = ("eica_async._core.swarm", "eica_async._core.node", "eica_async._
                 "eica_async._core.codec", "eica_async.record._follow")
 
 
+#: the config the launcher checked (its path, the config, the component registry), which a
+#: forked child's first start runs instead of reading and checking the file again
+#: (``checked_config``); a restart reads the file as an exec'd child would
+_checked: tuple[str, SwarmConfig, Any] | None = None
+
+
+def checked_config(path: str) -> tuple[SwarmConfig, Any] | None:
+    """In a forked child's first start, the launcher's config of ``path`` and its registry."""
+    if _checked is None or _checked[0] != path:
+        return None
+    return _checked[1], _checked[2]
+
+
+def _forget_checked_config() -> None:
+    global _checked
+    _checked = None
+
+
 def spawn_method() -> str:
     """How ``spawn`` starts an ``eica`` child here: "fork" or "exec".
 
@@ -140,18 +158,19 @@ def preload(config: SwarmConfig, children: Sequence[Child]) -> None:
     gc.freeze()
 
 
-async def spawn(argv: list[str]) -> anyio.abc.Process | ForkedProcess:
+async def spawn(argv: list[str], first: bool = False) -> anyio.abc.Process | ForkedProcess:
     """Start ``argv`` in a session of its own, stdin closed, stdout and stderr shared.
 
     An ``eica`` command (``sys.executable -m eica_async ...``, what ``node_argv`` and
     ``router_argv`` build) is forked from this process when ``spawn_method()`` allows: the
     child runs ``eica_async``'s ``main`` on the same words without starting an interpreter
-    or importing anything again (~1-2 s of a loaded machine's CPU per child).
+    or importing anything again (~1-2 s of a loaded machine's CPU per child); its ``first``
+    start runs the config the launcher checked (``checked_config``).
     """
     eica_prefix = [sys.executable, "-m", "eica_async"]
     if argv[:3] == eica_prefix and spawn_method() == "fork":
         if threading.active_count() == 1:
-            return fork_eica(argv[3:], argv)
+            return fork_eica(argv[3:], argv, keep_config=first)
         # A thread (a component's, started at import) would be missing in the child.
         log.info("the launcher runs threads: starting a new interpreter instead of forking",
                  threads=[t.name for t in threading.enumerate()])
@@ -216,7 +235,7 @@ async def _readable(fd: int) -> None:
         loop.remove_reader(fd)
 
 
-def fork_eica(words: list[str], argv: list[str]) -> ForkedProcess:
+def fork_eica(words: list[str], argv: list[str], keep_config: bool = False) -> ForkedProcess:
     """Fork a child that runs ``eica words`` and exits with its status (never returns in
     the child). Stop signals are blocked across the fork: until the child has put its own
     handlers in place, a SIGTERM must neither reach the launcher's (whose wake-up pipe the
@@ -233,6 +252,8 @@ def fork_eica(words: list[str], argv: list[str]) -> ForkedProcess:
     if pid == 0:  # the child: whatever happens, it ends here
         code = 1
         try:
+            if not keep_config:
+                _forget_checked_config()
             code = _child(words, argv, previous)
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
@@ -290,7 +311,7 @@ async def supervise(child: Child, backoff: Backoff, stopping: anyio.Event,
     attempt = 0
     while not stopping.is_set():
         started = anyio.current_time()
-        child.proc = await spawn(child.argv)
+        child.proc = await spawn(child.argv, first=child.starts == 0)
         child.starts += 1
         log.info("group started", group=child.group, pid=child.proc.pid, starts=child.starts)
         code = await child.proc.wait()
@@ -338,6 +359,7 @@ async def launch(config: SwarmConfig, config_path: str, backoff: Backoff = Backo
                  extra_argv: Sequence[str] = (),
                  *, node_args: Callable[[str], Sequence[str]] = _no_args,
                  services: Sequence[Child] = (), duration: float | None = None,
+                 registry: Any = None,
                  task_status: anyio.abc.TaskStatus[list[Child]] = anyio.TASK_STATUS_IGNORED
                  ) -> None:
     """Supervise ``services`` then one child per group until cancelled, ``duration`` seconds
@@ -345,12 +367,17 @@ async def launch(config: SwarmConfig, config_path: str, backoff: Backoff = Backo
 
     ``node_args(group)`` adds per-group options to ``eica node`` (a trace file...).
     ``task_status`` reports the group children (services are not included).
+    ``registry``: the component registry ``config`` was checked with; given, a forked
+    group's first start runs ``config`` as it is.
     """
     children = [Child(g, node_argv(config_path, g, extra_argv, node_args(g)))
                 for g in config.groups]
     stopping, ended = anyio.Event(), anyio.Event()
+    global _checked
     if spawn_method() == "fork":
         preload(config, [*services, *children])
+        if registry is not None:
+            _checked = (config_path, config, registry)
     try:
         async with anyio.create_task_group() as tg:
             for c in services:

@@ -114,7 +114,9 @@ class Codec:
             return False
         if cls is None or cls in self._types:
             return False
-        self._make_decoder(full=True)
+        # An application's first message without arrays does not need numpy (0.2-0.3 s of
+        # CPU in the peer bench's receiver, at its first message).
+        self._make_decoder(full=_has_arrays(cls))
         return cls in self._types
 
     def _explain(self, data: bytes | bytearray | memoryview, exc: Exception) -> CodecError:
