@@ -9,6 +9,7 @@ import pytest
 
 from eica_async import ConfigError
 from transports.zenoh import HandoffSizes, TlsSettings, ZenohSettings
+from transports.zenoh.settings import PEER_SCOUTING_DELAY_MS
 
 pytestmark = pytest.mark.zenoh
 
@@ -112,6 +113,9 @@ def test_a_router_does_not_wait_for_scouting_unless_its_config_says_so() -> None
 
     # zenoh's open waits scouting/delay (500 ms) by default; a launch's nodes wait on it.
     assert zget(router_settings(ZenohSettings()), "scouting/delay") == 0
-    assert zget(ZenohSettings(), "scouting/delay") is None  # nodes keep zenoh's default
+    # A peer waits at most PEER_SCOUTING_DELAY_MS for its peers (zenoh's own race: 0165).
+    assert zget(ZenohSettings(), "scouting/delay") == PEER_SCOUTING_DELAY_MS
+    assert zget(ZenohSettings(mode="client"), "scouting/delay") is None
+    assert zget(ZenohSettings(extra={"scouting/delay": 40}), "scouting/delay") == 40
     own = ZenohSettings(extra={"scouting/delay": 250})
     assert zget(router_settings(own), "scouting/delay") == 250

@@ -50,6 +50,13 @@ class HandoffSizes:
 
 
 CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 1.5}
+#: how long a peer's ``zenoh.open`` waits, at most, for its peers' links and declarations
+#: (``scouting/delay``; zenoh's default 500 ms). zenoh 1.10 sometimes misses that they are
+#: all there when two peers connect to each other at once (its log: "Scouting delay elapsed
+#: before start conditions are met"; 2 of 16 launches of the peer bench here) and waits
+#: the whole delay; when it does not, the wait is 10-150 ms on a loaded machine
+#: (decision 0165).
+PEER_SCOUTING_DELAY_MS = 250
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -129,6 +136,8 @@ class ZenohSettings:
             # retry after 100 ms, then up to every second (zenoh's own: 1 s growing to 4 s,
             # which left nodes idle for seconds after the router was up).
             entries.append(("connect/retry", CONNECT_RETRY))
+        if self.mode == "peer" and "scouting/delay" not in self.extra:
+            entries.append(("scouting/delay", PEER_SCOUTING_DELAY_MS))
         entries.extend(self.extra.items())
         config = zenoh.Config()
         for path, value in entries:
