@@ -49,7 +49,7 @@ class HandoffSizes:
         return int(getattr(self, qos.value))
 
 
-CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 1.5}
+CONNECT_RETRY = {"period_init_ms": 20, "period_max_ms": 1000, "period_increase_factor": 1.5}
 #: how long a peer's ``zenoh.open`` waits, at most, for its peers' links and declarations
 #: (``scouting/delay``; zenoh's default 500 ms). zenoh 1.10 sometimes misses that they are
 #: all there when two peers connect to each other at once (its log: "Scouting delay elapsed
@@ -133,8 +133,9 @@ class ZenohSettings:
             entries.append(("access_control", dict(self.access_control)))
         if self.connect and "connect/retry" not in self.extra:
             # A node often starts before its router (eica launch starts them together):
-            # retry after 100 ms, then up to every second (zenoh's own: 1 s growing to 4 s,
-            # which left nodes idle for seconds after the router was up).
+            # retry after 20 ms, then up to every second (zenoh's own: 1 s growing to 4 s,
+            # which left nodes idle for seconds after the router was up; a first retry
+            # after 100 ms cost a launch 0.1 s when its node asked a few ms too early).
             entries.append(("connect/retry", CONNECT_RETRY))
         if self.mode == "peer" and "scouting/delay" not in self.extra:
             entries.append(("scouting/delay", PEER_SCOUTING_DELAY_MS))
