@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, settings
 
+from eica_async._core.logs import warm as warm_logging
+
 # Deterministic and unhurried: the same examples on every run and machine (a failure is
 # reproducible from the log), and no per-example deadline, which a shared, noisy machine's
 # pauses of tens of ms would trip at random. For the same reason no too_slow health check: it
@@ -15,6 +17,10 @@ from hypothesis import HealthCheck, settings
 settings.register_profile("eica", derandomize=True, deadline=None, database=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("eica")
+
+# eica imports structlog at a process's first kept log line (decision 0165); the suite
+# imports it here, so that no test's timing includes that first import.
+warm_logging()
 
 
 # pytest's 60 s per test (pyproject) is the bound an idle machine meets; on a loaded 2-core

@@ -13,6 +13,7 @@ import gc
 import json
 import os
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import anyio
 
-from .._core import runner
+from .._core import logs, runner
 from .._core.config import SwarmConfig, TransportSpec, load_config
 from .._core.errors import EicaError, EscalationError
 from .._core.logs import configure_logging, get_logger
@@ -377,6 +378,9 @@ async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
         async with anyio.create_task_group() as tg:
             await tg.start(runner.cancel_on_signals, tg.cancel_scope)
             # Subscriptions (trace, clock) need an open session: start it before the node.
+            # structlog loads meanwhile (the loop only waits for the session), not at the
+            # first warning on the loop (decision 0165).
+            threading.Thread(target=logs.warm, name="eica-logs", daemon=True).start()
             await node.transport.start()
             trace = TraceWriter(node, out) if out is not None else None
             tg.start_soon(_warn_if_alone, node.transport, args.group)

@@ -14,6 +14,7 @@ lines that are written are structlog's, exactly as before.
 from __future__ import annotations
 
 import sys
+import threading
 from typing import Any, TextIO
 
 _LEVELS = {"debug": 10, "info": 20, "warning": 30, "warn": 30, "error": 40, "err": 40,
@@ -23,6 +24,7 @@ _LEVELS = {"debug": 10, "info": 20, "warning": 30, "warn": 30, "error": 40, "err
 _threshold = 0
 #: ``configure_logging``'s level, format and stream, applied when structlog is imported
 _pending: tuple[int, bool, TextIO] | None = None
+_loading = threading.Lock()
 
 
 def configure_logging(level: str = "info", json: bool | None = None) -> None:
@@ -93,22 +95,34 @@ class Logger:
         return getattr(self.real(), name)
 
 
+def warm() -> None:
+    """Import and configure structlog now, so that the first line kept costs nothing: a
+    node calls it in a thread while its session opens (the loop only waits then), not
+    on its loop at its first warning (~0.05-0.15 s of a loaded machine)."""
+    _structlog()
+
+
 def _structlog() -> Any:
     global _pending
-    if "structlog" not in sys.modules and "rich" not in sys.modules:
-        # structlog imports rich (for tracebacks on a terminal) when it is installed: a
-        # quarter of a second of CPU. Hidden while structlog loads (it formats tracebacks
-        # plainly then); rich stays importable.
-        sys.modules["rich"] = None  # type: ignore[assignment]
-        try:
-            import structlog
-        finally:
-            del sys.modules["rich"]
-    import structlog
+    if "structlog" in sys.modules and _pending is None:
+        import structlog
 
-    if _pending is not None:
-        pending, _pending = _pending, None
-        _apply(*pending)
+        return structlog
+    with _loading:  # warm's thread and a first line on the loop, at once
+        if "structlog" not in sys.modules and "rich" not in sys.modules:
+            # structlog imports rich (for tracebacks on a terminal) when it is installed:
+            # a quarter of a second of CPU. Hidden while structlog loads (it formats
+            # tracebacks plainly then); rich stays importable.
+            sys.modules["rich"] = None  # type: ignore[assignment]
+            try:
+                import structlog
+            finally:
+                sys.modules.pop("rich", None)
+        import structlog
+
+        if _pending is not None:
+            pending, _pending = _pending, None
+            _apply(*pending)
     return structlog
 
 
