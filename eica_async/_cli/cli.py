@@ -13,18 +13,18 @@ import gc
 import json
 import os
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import anyio
-import structlog
 
-from .._core import runner
+from .._core import logs, runner
 from .._core.config import SwarmConfig, TransportSpec, load_config
 from .._core.errors import EicaError, EscalationError
-from .._core.logs import configure_logging
+from .._core.logs import configure_logging, get_logger
 from .._core.plugins import of as plugin_entries
 from .._core.transport import Transport, default_kind, importable, transport_class
 from .argtypes import non_negative, positive
@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from .._core.registry import ComponentRegistry
     from .._core.swarm import TraceWriter
 
-log = structlog.get_logger("eica.cli")
+log = get_logger("eica.cli")
 
 
 def _components() -> ComponentRegistry:
@@ -335,8 +335,14 @@ def _print_result(node: object) -> bool:
 def cmd_node(args: argparse.Namespace) -> int:
     if args.die_with_parent is not None:
         runner.die_with_parent(args.die_with_parent)
-    registry = _components()
-    config = load_config(args.config, registry)
+    # A forked child of `eica launch` starts on the config its launcher has just checked.
+    launcher = sys.modules.get("eica_async._cli.launch")
+    checked = launcher.checked_config(args.config) if launcher is not None else None
+    if checked is not None:
+        config, registry = checked
+    else:
+        registry = _components()
+        config = load_config(args.config, registry)
     if args.group not in config.groups:
         raise EicaError(f"{args.config}: no group {args.group!r} (groups: {config.groups})")
     if not config.transport.cls.crosses_processes:
@@ -372,6 +378,9 @@ async def _run_group(config: SwarmConfig, registry: ComponentRegistry,
         async with anyio.create_task_group() as tg:
             await tg.start(runner.cancel_on_signals, tg.cancel_scope)
             # Subscriptions (trace, clock) need an open session: start it before the node.
+            # structlog loads meanwhile (the loop only waits for the session), not at the
+            # first warning on the loop (decision 0165).
+            threading.Thread(target=logs.warm, name="eica-logs", daemon=True).start()
             await node.transport.start()
             trace = TraceWriter(node, out) if out is not None else None
             tg.start_soon(_warn_if_alone, node.transport, args.group)
@@ -419,7 +428,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     from .launch import RUN_ENDED_EXIT, Child, launch, router_argv
 
-    config = load_config(args.config, _components())
+    registry = _components()
+    config = load_config(args.config, registry)
     cls = _crossing(config, "launching groups as processes")
     settings = config.transport.chosen
     services = []
@@ -453,7 +463,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         async with anyio.create_task_group() as tg:
             await tg.start(runner.cancel_on_signals, tg.cancel_scope)
             await launch(config, args.config, extra_argv=["--log-level", args.log_level],
-                         node_args=node_args, services=services, duration=args.duration)
+                         node_args=node_args, services=services, duration=args.duration,
+                         registry=registry)
             tg.cancel_scope.cancel()
 
     runner.run(main)

@@ -20,15 +20,15 @@ import typing
 from typing import TYPE_CHECKING, Any
 
 import msgspec
-import structlog
 
 from .errors import CodecError, MessageTooLarge, UnknownMessageType
+from .logs import get_logger
 from .messages import VERSION_FIELD, Message, MessageRegistry
 
 if TYPE_CHECKING:
     import numpy as np
 
-log = structlog.get_logger(__name__)
+log = get_logger(__name__)
 
 NDARRAY_EXT = 1
 
@@ -114,7 +114,9 @@ class Codec:
             return False
         if cls is None or cls in self._types:
             return False
-        self._make_decoder(full=True)
+        # An application's first message without arrays does not need numpy (0.2-0.3 s of
+        # CPU in the peer bench's receiver, at its first message).
+        self._make_decoder(full=_has_arrays(cls))
         return cls in self._types
 
     def _explain(self, data: bytes | bytearray | memoryview, exc: Exception) -> CodecError:
