@@ -471,9 +471,10 @@ class SpectralVad:
     def __init__(self, window: _F64, band: npt.NDArray[np.bool_], *, sample_rate: float,
                  scale: float, rise: float, snr: float, min_energy: float,
                  min_band_ratio: float, onset_frames: int) -> None: ...
-    def feed(self, samples: _F64, now: float, /) -> list[tuple[bool, float]]:
-        """The block (1-D, float64) ending at ``now`` s: per complete frame (voiced, time of
-        its last sample s)."""
+    def feed(self, samples: _F64 | npt.NDArray[np.float32], now: float, /
+             ) -> list[tuple[bool, float]]:
+        """The block (1-D, float32 or float64) ending at ``now`` s: per complete frame
+        (voiced, time of its last sample s)."""
     @property
     def noise_floor(self) -> float:
         """The tracked band energy (NaN before the first frame)."""

@@ -267,9 +267,8 @@ class RobotHead(Process):
         js = self._joints.value
         if js is None:
             return
-        position, rotation = self._kin.pose(js.positions[self._neck])
-        x, y, z = position.tolist()
-        u, v, w = rotation[:, 0].tolist()
+        q, (iy, ip, ir) = js.positions, self._neck
+        (x, y, z), (u, v, w) = self._kin.pose_of(q[iy], q[ip], q[ir])
         self.ctx.bus.publish(self._key, HeadPose(self.now, (x, y, z), (u, v, w), True))
 
 

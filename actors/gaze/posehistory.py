@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from actors.gaze._arrays import BoolArray, FloatArray, IntArray, as_float
+from actors.gaze._arrays import BoolArray, FloatArray, IntArray, as_float, is_float3
 from actors.gaze.errors import GazeInputError, require
 
 
@@ -37,13 +37,16 @@ class PoseHistory:
         slot = float(math.floor(now * self.rate_hz))
         if slot <= self._slot:
             return False
-        p = as_float(position, (3,), "position")
-        d = as_float(direction, (3,), "direction")
+        # Human-Head's poses come as 3-tuples of floats, stored as they are; anything
+        # else is checked (and converted) first
+        if not (is_float3(position) and is_float3(direction)):
+            position = as_float(position, (3,), "position")
+            direction = as_float(direction, (3,), "direction")
         self._slot = slot
         i = self._head
         self._t[i] = now
-        self._p[i] = p
-        self._d[i] = d
+        self._p[i] = position
+        self._d[i] = direction
         self._head = (i + 1) % self.capacity
         self._count = min(self._count + 1, self.capacity)
         return True

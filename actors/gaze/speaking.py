@@ -197,7 +197,7 @@ class SpectralSpeechDetector:
 
     def update(self, samples: Any, now: float) -> bool:
         """Feed the block of samples (1-D) that ends at `now`; analyses every complete frame."""
-        for voiced, t in self._core.feed(as_float(samples, (None,), "samples"), now):
+        for voiced, t in self._core.feed(_samples(samples), now):
             self._segments.observe(voiced, t)
         return self._segments.speaking(now)
 
@@ -209,3 +209,14 @@ class SpectralSpeechDetector:
     def speaking_duration(self, now: float) -> float:
         """Seconds since the current utterance began; 0 when silent."""
         return self._segments.speaking_duration(now)
+
+
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+def _samples(value: Any) -> Any:
+    """A 1-D float32 or float64 array as it is (the native core reads both, float32 being
+    what the sound channel carries); anything else checked and converted to float64."""
+    if type(value) is np.ndarray and value.ndim == 1 and value.dtype in _FLOATS:
+        return value
+    return as_float(value, (None,), "samples")

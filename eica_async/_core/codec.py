@@ -142,7 +142,7 @@ class Codec:
             raise CodecError(f"an array of {len(data)} bytes > {self.limits.max_array_bytes}")
         try:
             dtype, shape, buf = _decode_ext_header(data)
-            return _numpy().frombuffer(buf, _dtype(dtype)).reshape(shape).copy()
+            return _numpy().frombuffer(buf, _dtype(dtype)).reshape(shape)
         except CodecError:
             raise
         except Exception as exc:
@@ -158,7 +158,8 @@ def _has_arrays(cls: type[Message]) -> bool:
     return any("ndarray" in str(hint) for hint in vars(cls).get("__annotations__", {}).values())
 
 
-_ExtHeader = tuple[str, tuple[int, ...], memoryview]  # the view reads the payload in place
+# the bytes come as a bytearray of their own: the array is made on it, writable, no second copy
+_ExtHeader = tuple[str, tuple[int, ...], bytearray]
 _decode_ext_header = msgspec.msgpack.Decoder(_ExtHeader).decode
 _encode_ext_header = msgspec.msgpack.Encoder().encode
 
@@ -186,12 +187,13 @@ def _encode_hook(obj: Any) -> Any:
     if np is None:
         raise TypeError(f"cannot encode {type(obj).__name__}")
     if isinstance(obj, np.ndarray):
-        if obj.dtype.hasobject:
+        dtype = obj.dtype
+        if dtype.hasobject:
             raise TypeError("object arrays cannot be encoded")
-        arr = np.ascontiguousarray(obj)
-        raw = arr.reshape(-1).view(np.uint8).data  # the array's bytes, not copied
+        # C order whatever the strides; a 0-d array goes as shape (1,), as it always has
+        shape = obj.shape if obj.ndim else (1,)
         return msgspec.msgpack.Ext(NDARRAY_EXT,
-                                   _encode_ext_header((arr.dtype.str, arr.shape, raw)))
+                                   _encode_ext_header((dtype.str, shape, obj.tobytes())))
     if isinstance(obj, np.generic):
         return obj.item()
     raise TypeError(f"cannot encode {type(obj).__name__}")

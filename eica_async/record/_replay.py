@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from bisect import bisect_right
 from collections import defaultdict
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -33,7 +34,7 @@ REPLAY_KIND = "eica.replay"
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class ReplayParams:
-    #: (t_ns, key, message) in publish order
+    #: (t_ns, key, message) in publish order (so in time order: a recording's entries are)
     messages: Any = ()
 
 
@@ -41,16 +42,19 @@ class ReplaySource(Process):
     Params: ClassVar[type[Any]] = ReplayParams
 
     async def on_start(self) -> None:
-        self._queue: list[tuple[int, str, Message]] = list(self.params.messages)
+        messages: list[tuple[int, str, Message]] = list(self.params.messages)
+        self._times = [t for t, _, _ in messages]
+        self._queue = [(key, msg) for _, key, msg in messages]
         self._next = 0
 
     async def step(self) -> None:
-        now_ns = round(self.now * 1e9)
-        queue, publish = self._queue, self.ctx.bus.publish
-        while self._next < len(queue) and queue[self._next][0] <= now_ns:
-            _, key, msg = queue[self._next]
-            publish(key, msg)
-            self._next += 1
+        # what is due: up to the first message after now (times never decrease)
+        start = self._next
+        end = bisect_right(self._times, round(self.ctx.clock.now() * 1e9), start)
+        publish = self.ctx.bus.publish
+        for i in range(start, end):
+            publish(*self._queue[i])
+        self._next = end
 
     @property
     def done(self) -> bool:

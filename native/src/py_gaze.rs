@@ -78,6 +78,13 @@ fn polar_rotation<'py>(
 /// One frame's marker coordinates: float32 (as the player and recordings carry them) or
 /// float64. Read by copy (`to_owned_array`): a frame is 84 numbers, and a copy costs less
 /// than registering a borrow of each array.
+/// A block of sound samples: float32 or float64, widened to f64 exactly.
+#[derive(FromPyObject)]
+enum Samples<'py> {
+    F32(Bound<'py, PyArray1<f32>>),
+    F64(Bound<'py, PyArray1<f64>>),
+}
+
 #[derive(FromPyObject)]
 enum Coords<'py> {
     F32(Bound<'py, PyArray2<f32>>),
@@ -787,10 +794,15 @@ impl PySpectralVad {
             .map_err(|e| PyValueError::new_err(e.to_string()))
     }
 
-    /// Feed the block of samples (1-D float64, full scale 1.0) that ends at `now` s; returns
-    /// per complete frame ``(voiced, time its last sample was taken s)``.
-    fn feed(&mut self, samples: Bound<'_, PyArray1<f64>>, now: f64) -> Vec<(bool, f64)> {
-        self.inner.feed(&samples.to_owned_array().to_vec(), now)
+    /// Feed the block of samples (1-D float32, as the sound channel carries them, or
+    /// float64; full scale 1.0) that ends at `now` s; returns per complete frame ``(voiced,
+    /// time its last sample was taken s)``.
+    fn feed(&mut self, samples: Samples<'_>, now: f64) -> Vec<(bool, f64)> {
+        let block: Vec<f64> = match samples {
+            Samples::F32(a) => a.to_owned_array().iter().map(|&x| f64::from(x)).collect(),
+            Samples::F64(a) => a.to_owned_array().to_vec(),
+        };
+        self.inner.feed(&block, now)
     }
 
     /// The tracked band energy of the background (NaN before the first frame).

@@ -282,6 +282,26 @@ def test_any_sound_gives_what_the_oracle_gives(blocks: list[list[float]]) -> Non
     assert native.frames == oracle.frames
 
 
+@settings(max_examples=60, deadline=None)
+@given(blocks=st.lists(block, min_size=1, max_size=6),
+       dtype=st.sampled_from(["<f4", ">f4", "<f8", ">f8"]), stride=st.sampled_from([1, 2]))
+def test_float32_sound_is_read_as_its_exact_widening(blocks: list[list[float]], dtype: str,
+                                                     stride: int) -> None:
+    """The sound channel carries float32: the native core reads it (and float64) as it is,
+    any other dtype or a strided view as well, with what the oracle makes of float64."""
+    from actors.gaze.speaking import SpectralSpeechDetector, SpectralSpeechParams
+    from tests.gaze.oracle_speaking import SpectralSpeechDetector as Oracle
+
+    p = SpectralSpeechParams(sample_rate=8000.0, frame_s=0.008)  # 64-sample frames
+    native, oracle = SpectralSpeechDetector(p), Oracle(p)
+    for i, b in enumerate(blocks):
+        with np.errstate(all="ignore"):
+            x = np.array(b, dtype=np.float64).astype(dtype)[::stride]
+            assert native.update(x, 0.1 * i) == oracle.update(x.astype(np.float64), 0.1 * i)
+    assert native.frames == oracle.frames
+    assert _close(native.noise_floor, oracle.noise_floor)
+
+
 def test_a_detector_refuses_samples_that_are_not_one_dimensional() -> None:
     from actors.gaze.speaking import SpectralSpeechDetector
 
