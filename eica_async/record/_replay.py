@@ -34,7 +34,7 @@ REPLAY_KIND = "eica.replay"
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class ReplayParams:
-    #: (t_ns, key, message) in publish order (so in time order: a recording's entries are)
+    #: (t_ns, key, message) in publish order
     messages: Any = ()
 
 
