@@ -189,8 +189,8 @@ impl Link for Port<'_, '_> {
         }
     }
 
-    fn read_until(&mut self, deadline: f64) -> PyResult<(Vec<u8>, f64)> {
-        Ok(self.link.read_until(deadline))
+    fn read_until(&mut self, deadline: f64, out: &mut Vec<u8>) -> PyResult<f64> {
+        Ok(self.link.read_into(deadline, out))
     }
 
     fn clear_rx(&mut self) -> PyResult<usize> {
@@ -217,12 +217,13 @@ impl Link for PyLink<'_, '_> {
             .extract()
     }
 
-    fn read_until(&mut self, deadline: f64) -> PyResult<(Vec<u8>, f64)> {
+    fn read_until(&mut self, deadline: f64, out: &mut Vec<u8>) -> PyResult<f64> {
         let (data, last): (Bound<'_, PyBytes>, f64) = self
             .obj
             .call_method1("read_until", (deadline,))?
             .extract()?;
-        Ok((data.as_bytes().to_vec(), last))
+        out.extend_from_slice(data.as_bytes());
+        Ok(last)
     }
 
     fn clear_rx(&mut self) -> PyResult<usize> {

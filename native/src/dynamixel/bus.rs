@@ -6,9 +6,10 @@
 //! Delay Time after `t`). A packet that fails its CRC is dropped, except that a unicast one
 //! to a servo here gets a CRC error status.
 
+use std::borrow::Cow;
 use std::sync::Arc;
 
-use super::protocol::{self as p, inst, status_error as se, Packet, PacketError, StreamParser};
+use super::protocol::{self as p, inst, status_error as se, PacketError, PacketView, StreamParser};
 use super::servo::{Servo, ServoSpec};
 use super::table::{addr, Layout, XM430_W350, XM540_W270};
 
@@ -136,31 +137,49 @@ impl Bus {
             self.bad_packets_in += 1;
         }
         self.rx_end = t;
-        let items = self.parser.feed(data);
         let mut replies = Vec::new();
-        for item in items {
+        // One whole valid packet and nothing buffered (every packet of a healthy line): what
+        // the parser would make of it, read in place.
+        if self.parser.pending() == 0 {
+            if let Ok(pkt) = p::decode_view(data) {
+                self.take(&pkt, t, merge, &mut replies);
+                return replies;
+            }
+        }
+        for item in self.parser.feed(data) {
             match item {
                 Err(e) => {
                     self.bad_packets_in += 1;
                     self.crc_reply(&e, t, &mut replies);
                 }
                 Ok(pkt) => {
-                    self.packets_in += 1;
-                    if pkt.instruction == p::STATUS {
-                        continue; // another device's answer: servos ignore it
-                    }
-                    if matches!(pkt.instruction, inst::FAST_SYNC_READ | inst::FAST_BULK_READ)
-                        && pkt.servo_id == p::BROADCAST_ID
-                    {
-                        replies.extend(self.fast_read(&pkt, t));
-                        continue;
-                    }
-                    let answers = self.execute(&pkt, t);
-                    self.frame(answers, t, merge, &mut replies);
+                    let view = PacketView {
+                        servo_id: pkt.servo_id,
+                        instruction: pkt.instruction,
+                        params: Cow::Borrowed(&pkt.params),
+                        error: pkt.error,
+                    };
+                    self.take(&view, t, merge, &mut replies);
                 }
             }
         }
         replies
+    }
+
+    /// A packet that reached the servos whole and valid: executed, its answers framed.
+    fn take(&mut self, pkt: &PacketView<'_>, t: f64, merge: bool, replies: &mut Vec<Reply>) {
+        self.packets_in += 1;
+        if pkt.instruction == p::STATUS {
+            return; // another device's answer: servos ignore it
+        }
+        if matches!(pkt.instruction, inst::FAST_SYNC_READ | inst::FAST_BULK_READ)
+            && pkt.servo_id == p::BROADCAST_ID
+        {
+            replies.extend(self.fast_read(pkt, t));
+            return;
+        }
+        let answers = self.execute(pkt, t);
+        self.frame(answers, t, merge, replies);
     }
 
     fn error_byte(&self, i: usize, number: u8) -> u8 {
@@ -284,14 +303,14 @@ impl Bus {
     }
 
     /// Execute one instruction packet; the status packets it calls for.
-    fn execute(&mut self, pkt: &Packet, t: f64) -> Vec<Answer> {
+    fn execute(&mut self, pkt: &PacketView<'_>, t: f64) -> Vec<Answer> {
         let sid = pkt.servo_id;
         let broadcast = sid == p::BROADCAST_ID;
         let targets = self.addressed(sid);
         for &(i, _) in &targets {
             self.servos[i].last_instruction_t = t;
         }
-        let params = &pkt.params;
+        let params: &[u8] = &pkt.params;
         let mut out: Vec<Answer> = Vec::new();
         // Unicast instructions: one status from each addressed servo (never for broadcasts
         // but Ping's).
@@ -526,7 +545,7 @@ impl Bus {
 
     /// Fast Sync Read / Fast Bulk Read: one status packet (ID 0xFE) carrying, per servo,
     /// ERROR, ID, data and a CRC field; the packet's own CRC ends it.
-    pub fn fast_read(&self, pkt: &Packet, t: f64) -> Option<Reply> {
+    pub fn fast_read(&self, pkt: &PacketView<'_>, t: f64) -> Option<Reply> {
         let answers: Vec<Answer> = match pkt.instruction {
             inst::FAST_SYNC_READ => self.sync_read(&pkt.params),
             inst::FAST_BULK_READ => self.bulk_read(&pkt.params),
@@ -584,7 +603,7 @@ mod tests {
         Bus::new(&specs, 0.005)
     }
 
-    fn status(r: &Reply) -> Packet {
+    fn status(r: &Reply) -> p::Packet {
         p::decode(&r.data).unwrap()
     }
 

@@ -163,29 +163,39 @@ impl SimLink {
     /// packet still on the wire at the deadline is cut where the deadline fell (its rest is
     /// flushed by the next `clear_rx`).
     pub fn read_until(&mut self, deadline: f64) -> (Vec<u8>, f64) {
+        let mut out = Vec::new();
+        let last = self.read_into(deadline, &mut out);
+        (out, last)
+    }
+
+    /// `read_until`, the bytes appended to `out`.
+    pub fn read_into(&mut self, deadline: f64, out: &mut Vec<u8>) -> f64 {
         let Some(first) = self.rx.first() else {
-            return (Vec::new(), -1.0);
+            return -1.0;
         };
         if first.1 > deadline && first.0 >= deadline {
-            return (Vec::new(), -1.0);
+            return -1.0;
         }
-        let rx = std::mem::take(&mut self.rx);
-        let mut out = Vec::new();
+        let byte_s = self.byte_s;
         let mut last = -1.0;
-        for (t0, t1, data) in rx {
-            if t1 <= deadline {
-                out.extend_from_slice(&data);
-                last = t1;
-            } else if t0 < deadline {
-                let n = (((deadline - t0) / self.byte_s) as usize).min(data.len());
+        // in arrival order: what arrived is taken, a packet cut keeps its rest
+        self.rx.retain_mut(|(t0, t1, data)| {
+            if *t1 <= deadline {
+                out.extend_from_slice(data);
+                last = *t1;
+                false
+            } else if *t0 < deadline {
+                let n = (((deadline - *t0) / byte_s) as usize).min(data.len());
                 out.extend_from_slice(&data[..n]);
-                self.rx.push((deadline, t1, data[n..].to_vec()));
+                data.drain(..n);
+                *t0 = deadline;
                 last = deadline;
+                true
             } else {
-                self.rx.push((t0, t1, data));
+                true
             }
-        }
-        (out, last)
+        });
+        last
     }
 
     /// Drop whatever is waiting (late answers): the SDK's `clearPort` before each packet.
@@ -213,8 +223,8 @@ impl Link for SimPort<'_> {
         self.link.send(data, t, &mut servos, None)
     }
 
-    fn read_until(&mut self, deadline: f64) -> Result<(Vec<u8>, f64), Infallible> {
-        Ok(self.link.read_until(deadline))
+    fn read_until(&mut self, deadline: f64, out: &mut Vec<u8>) -> Result<f64, Infallible> {
+        Ok(self.link.read_into(deadline, out))
     }
 
     fn clear_rx(&mut self) -> Result<usize, Infallible> {

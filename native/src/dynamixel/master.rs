@@ -30,61 +30,85 @@ pub mod outcome {
 /// that answered (`ids.len() * length` bytes, zeros for the others). The first valid
 /// status of a servo counts; bad packets are blamed on the ID they claim.
 pub fn sort_status_block(rx: &[u8], ids: &[u8], length: usize) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
-    sort_whole_block(rx, ids, length).unwrap_or_else(|| sort_parsed(rx, ids, length))
+    let mut s = Sorted::default();
+    s.sort(rx, ids, length);
+    (s.outcome, s.detail, s.data)
 }
 
-/// `sort_status_block` of a window that is only whole, valid, unstuffed status packets of
-/// `length` data bytes, back to back (every cycle of a healthy line): each checked in
-/// place, as the parser would take it. None for anything else (the parser's turn).
-fn sort_whole_block(rx: &[u8], ids: &[u8], length: usize) -> Option<(Vec<u8>, Vec<u8>, Vec<u8>)> {
-    let size = STATUS_OVERHEAD + length;
-    if rx.is_empty() || rx.len() % size != 0 || length + 4 > p::MAX_LENGTH {
-        return None;
-    }
-    let len_field = ((length + 4) as u16).to_le_bytes();
-    let whole = rx.chunks_exact(size).all(|pkt| {
-        let crc = u16::from_le_bytes([pkt[size - 2], pkt[size - 1]]);
-        pkt[..4] == p::HEADER
-            && pkt[5..7] == len_field
-            && pkt[7] == STATUS
-            && p::find3(&pkt[7..size - 2], 0).is_none()
-            && crate::crc16::checksum(&pkt[..size - 2]) == crc
-    });
-    if !whole {
-        return None;
-    }
-    let n = ids.len();
-    let mut outcome = vec![outcome::NO_RESPONSE; n];
-    let mut detail = vec![0u8; n];
-    let mut data = vec![0u8; n * length];
-    let mut decided = vec![false; n];
-    for pkt in rx.chunks_exact(size) {
-        let Some(i) = ids.iter().position(|&s| s == pkt[4]) else {
-            continue;
-        };
-        if decided[i] {
-            continue;
-        }
-        decided[i] = true;
-        let error = pkt[8];
-        if error & 0x7F != 0 {
-            outcome[i] = outcome::STATUS_ERROR;
-            detail[i] = error & 0x7F;
-        } else {
-            outcome[i] = outcome::OK;
-            detail[i] = error;
-            data[i * length..(i + 1) * length].copy_from_slice(&pkt[9..9 + length]);
-        }
-    }
-    Some((outcome, detail, data))
+/// `sort_status_block`'s outcome, in buffers kept from one cycle to the next.
+#[derive(Clone, Debug, Default)]
+pub struct Sorted {
+    pub outcome: Vec<u8>,
+    pub detail: Vec<u8>,
+    pub data: Vec<u8>,
 }
 
-/// `sort_status_block` through the resynchronising parser: any bytes at all.
-fn sort_parsed(rx: &[u8], ids: &[u8], length: usize) -> (Vec<u8>, Vec<u8>, Vec<u8>) {
+impl Sorted {
+    /// `sort_status_block(rx, ids, length)` into these buffers.
+    pub fn sort(&mut self, rx: &[u8], ids: &[u8], length: usize) {
+        let n = ids.len();
+        self.outcome.clear();
+        self.outcome.resize(n, outcome::NO_RESPONSE);
+        self.detail.clear();
+        self.detail.resize(n, 0);
+        self.data.clear();
+        self.data.resize(n * length, 0);
+        // (a window that is not whole was not written to: the parser starts afresh)
+        if !self.sort_whole_block(rx, ids, length) {
+            sort_parsed(rx, ids, length, self);
+        }
+    }
+
+    /// A window that is only whole, valid, unstuffed status packets of `length` data
+    /// bytes, back to back (every cycle of a healthy line), each checked in place as the
+    /// parser would take it. False for anything else (the parser's turn).
+    fn sort_whole_block(&mut self, rx: &[u8], ids: &[u8], length: usize) -> bool {
+        let size = STATUS_OVERHEAD + length;
+        if rx.is_empty() || rx.len() % size != 0 || length + 4 > p::MAX_LENGTH {
+            return false;
+        }
+        let len_field = ((length + 4) as u16).to_le_bytes();
+        let whole = rx.chunks_exact(size).all(|pkt| {
+            let crc = u16::from_le_bytes([pkt[size - 2], pkt[size - 1]]);
+            pkt[..4] == p::HEADER
+                && pkt[5..7] == len_field
+                && pkt[7] == STATUS
+                && p::find3(&pkt[7..size - 2], 0).is_none()
+                && crate::crc16::checksum(&pkt[..size - 2]) == crc
+        });
+        if !whole {
+            return false;
+        }
+        for pkt in rx.chunks_exact(size) {
+            let Some(i) = ids.iter().position(|&s| s == pkt[4]) else {
+                continue;
+            };
+            if self.outcome[i] != outcome::NO_RESPONSE {
+                continue; // decided by an earlier status of this servo
+            }
+            let error = pkt[8];
+            if error & 0x7F != 0 {
+                self.outcome[i] = outcome::STATUS_ERROR;
+                self.detail[i] = error & 0x7F;
+            } else {
+                self.outcome[i] = outcome::OK;
+                self.detail[i] = error;
+                self.data[i * length..(i + 1) * length].copy_from_slice(&pkt[9..9 + length]);
+            }
+        }
+        true
+    }
+}
+
+/// `sort_status_block` through the resynchronising parser: any bytes at all, into `out`
+/// (sized, and holding no answer yet).
+fn sort_parsed(rx: &[u8], ids: &[u8], length: usize, out: &mut Sorted) {
     let n = ids.len();
-    let mut outcome = vec![outcome::NO_RESPONSE; n];
-    let mut detail = vec![0u8; n];
-    let mut data = vec![0u8; n * length];
+    let Sorted {
+        outcome,
+        detail,
+        data,
+    } = out;
     let mut decided = vec![false; n];
     let mut blamed: Vec<Option<u8>> = vec![None; n];
     let mut parser = StreamParser::new();
@@ -133,7 +157,6 @@ fn sort_parsed(rx: &[u8], ids: &[u8], length: usize) -> (Vec<u8>, Vec<u8>, Vec<u
             }
         }
     }
-    (outcome, detail, data)
 }
 
 /// The 20 bytes read every cycle start at Goal Position.
@@ -155,8 +178,8 @@ pub trait Link {
     type Error;
     /// Transmit from `t`; the time the last byte left.
     fn send(&mut self, data: &[u8], t: f64) -> Result<f64, Self::Error>;
-    /// Bytes arrived by `deadline` and when the last arrived (-1: none).
-    fn read_until(&mut self, deadline: f64) -> Result<(Vec<u8>, f64), Self::Error>;
+    /// Append to `out` the bytes arrived by `deadline`; when the last arrived (-1: none).
+    fn read_until(&mut self, deadline: f64, out: &mut Vec<u8>) -> Result<f64, Self::Error>;
     fn clear_rx(&mut self) -> Result<usize, Self::Error>;
     fn transfer_time(&mut self, nbytes: usize) -> Result<f64, Self::Error>;
 }
@@ -235,10 +258,10 @@ impl<E> From<PacketError> for MasterError<E> {
 type Res<T, E> = Result<T, MasterError<E>>;
 
 /// The (address, length) parameters of a read.
-fn addr_len(address: u16, length: u16) -> Vec<u8> {
-    let mut params = address.to_le_bytes().to_vec();
-    params.extend_from_slice(&length.to_le_bytes());
-    params
+fn addr_len(address: u16, length: u16) -> [u8; 4] {
+    let [a0, a1] = address.to_le_bytes();
+    let [l0, l1] = length.to_le_bytes();
+    [a0, a1, l0, l1]
 }
 
 fn at_i32(b: &[u8], at: usize) -> i32 {
@@ -276,6 +299,12 @@ pub struct Master {
     pub reads: u64,
     sync_read_all: Vec<u8>,
     read_wait: f64,
+    /// Buffers kept from one cycle to the next (a cycle allocates only its report):
+    /// the goals' sync write, its parameters, the read window and its sorting.
+    tx: Vec<u8>,
+    params: Vec<u8>,
+    rx: Vec<u8>,
+    sorted: Sorted,
 }
 
 impl Master {
@@ -293,7 +322,7 @@ impl Master {
             )));
         }
         let n = ids.len();
-        let mut params = addr_len(STATE_ADDR, STATE_LEN as u16);
+        let mut params = addr_len(STATE_ADDR, STATE_LEN as u16).to_vec();
         params.extend_from_slice(ids);
         let sync_read_all = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &params)?;
         let mut m = Master {
@@ -318,6 +347,10 @@ impl Master {
             reads: 0,
             sync_read_all,
             read_wait: 0.0,
+            tx: Vec::new(),
+            params: Vec::new(),
+            rx: Vec::new(),
+            sorted: Sorted::default(),
         };
         m.read_wait = m.wait(link, n * (STATUS_OVERHEAD + STATE_LEN), n)?;
         Ok(m)
@@ -374,15 +407,17 @@ impl Master {
         }
         let t0 = if now > self.t { now } else { self.t };
         link.clear_rx().map_err(MasterError::Link)?;
-        let mut params = Vec::with_capacity(4 + 5 * n);
+        let params = &mut self.params;
+        params.clear();
         params.extend_from_slice(&addr_len(STATE_ADDR, 4));
-        for i in (0..n).filter(|&i| ok(i)) {
+        for i in (0..n).filter(|&i| mask.is_none_or(|m| m[i]) && !self.blocked[i]) {
             params.push(self.ids[i]);
             params.extend_from_slice(&goals[i].to_le_bytes());
             self.pending[i] = Some(goals[i]);
         }
-        let tx = p::encode(p::BROADCAST_ID, inst::SYNC_WRITE, &params)?;
-        self.t = link.send(&tx, t0).map_err(MasterError::Link)?;
+        self.tx.clear();
+        p::encode_into(&mut self.tx, p::BROADCAST_ID, inst::SYNC_WRITE, params)?;
+        self.t = link.send(&self.tx, t0).map_err(MasterError::Link)?;
         Ok(())
     }
 
@@ -399,15 +434,24 @@ impl Master {
             .send(&self.sync_read_all, t0)
             .map_err(MasterError::Link)?;
         let deadline = t_tx + self.read_wait;
-        let (rx, t_last) = link.read_until(deadline).map_err(MasterError::Link)?;
-        let (outcomes, details, data) = sort_status_block(&rx, &self.ids, STATE_LEN);
+        self.rx.clear();
+        let t_last = link
+            .read_until(deadline, &mut self.rx)
+            .map_err(MasterError::Link)?;
+        self.sorted.sort(&self.rx, &self.ids, STATE_LEN);
         self.reads += 1;
-        let fresh: Vec<bool> = outcomes.iter().map(|&o| o == outcome::OK).collect();
+        let n = self.ids.len();
+        let fresh: Vec<bool> = self
+            .sorted
+            .outcome
+            .iter()
+            .map(|&o| o == outcome::OK)
+            .collect();
         let all_ok = fresh.iter().all(|&f| f);
         self.t = if all_ok { t_last } else { deadline };
         for (i, &f) in fresh.iter().enumerate() {
             if f {
-                let r = &data[i * STATE_LEN..(i + 1) * STATE_LEN];
+                let r = &self.sorted.data[i * STATE_LEN..(i + 1) * STATE_LEN];
                 self.goal[i] = at_i32(r, 0);
                 self.velocity[i] = at_i32(r, 12);
                 self.present[i] = at_i32(r, 16);
@@ -415,18 +459,20 @@ impl Master {
                 self.missed[i] += 1;
             }
         }
+        // (the sorting lent out while events are recorded, then kept for the next cycle)
+        let sorted = std::mem::take(&mut self.sorted);
         if !all_ok {
-            self.report(&outcomes, &details, t_tx);
+            self.report(&sorted.outcome, &sorted.detail, t_tx);
         }
-        self.check_goals(&data, &fresh);
+        self.check_goals(&sorted.data, &fresh);
+        self.sorted = sorted;
         // an alert bit is only seen in a valid status; the servos blocked already told us
-        let alerts: Vec<usize> = (0..self.ids.len())
-            .filter(|&i| fresh[i] && details[i] & p::ALERT_BIT != 0 && !self.blocked[i])
-            .collect();
-        for i in alerts {
-            self.hardware_error(link, i)?;
+        for i in 0..n {
+            if fresh[i] && self.sorted.detail[i] & p::ALERT_BIT != 0 && !self.blocked[i] {
+                self.hardware_error(link, i)?;
+            }
         }
-        self.responding = fresh.clone();
+        self.responding.copy_from_slice(&fresh);
         let start = t_start.unwrap_or(t0);
         Ok(Report {
             t_start: start,
@@ -543,7 +589,10 @@ impl Master {
         link.clear_rx().map_err(MasterError::Link)?;
         let t_tx = link.send(tx, t0).map_err(MasterError::Link)?;
         let deadline = t_tx + self.wait(link, STATUS_OVERHEAD + nparams, 1)?;
-        let (rx, t_last) = link.read_until(deadline).map_err(MasterError::Link)?;
+        let mut rx = Vec::new();
+        let t_last = link
+            .read_until(deadline, &mut rx)
+            .map_err(MasterError::Link)?;
         let mut parser = StreamParser::new();
         let mut items = parser.feed(&rx);
         items.extend(parser.flush());
@@ -600,8 +649,7 @@ impl Master {
         length: u16,
         now: f64,
     ) -> Res<Option<Vec<u8>>, L::Error> {
-        let params = addr_len(address, length);
-        let tx = p::encode(sid, inst::READ, &params)?;
+        let tx = p::encode(sid, inst::READ, &addr_len(address, length))?;
         let st = self.transact(link, &tx, sid, usize::from(length), now)?;
         Ok(st
             .filter(|st| st.error & 0x7F == 0 && st.params.len() == usize::from(length))
@@ -651,7 +699,7 @@ impl Master {
         items: &[(u8, Vec<u8>)],
         now: f64,
     ) -> Res<(), L::Error> {
-        let mut params = addr_len(address, length);
+        let mut params = addr_len(address, length).to_vec();
         for (sid, data) in items {
             if data.len() != usize::from(length) {
                 return Err(MasterError::Packet(PacketError {
@@ -683,7 +731,7 @@ impl Master {
         ids: &[u8],
         now: f64,
     ) -> Res<Vec<(u8, Vec<u8>)>, L::Error> {
-        let mut params = addr_len(address, length);
+        let mut params = addr_len(address, length).to_vec();
         params.extend_from_slice(ids);
         let tx = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &params)?;
         let t0 = if self.t > now { self.t } else { now };
@@ -695,7 +743,9 @@ impl Master {
             ids.len(),
         )?;
         let deadline = t_tx + wait;
-        let (rx, _) = link.read_until(deadline).map_err(MasterError::Link)?;
+        let mut rx = Vec::new();
+        link.read_until(deadline, &mut rx)
+            .map_err(MasterError::Link)?;
         self.t = deadline;
         let mut out: Vec<(u8, Vec<u8>)> = Vec::new();
         let mut parser = StreamParser::new();
@@ -806,13 +856,56 @@ mod tests {
                     rx[k] ^= 1 << bit;
                 }
             }
-            prop_assert_eq!(sort_status_block(&rx, &ids, 4), sort_parsed(&rx, &ids, 4));
+            let mut parsed = Sorted::default();
+            parsed.outcome = vec![outcome::NO_RESPONSE; ids.len()];
+            parsed.detail = vec![0; ids.len()];
+            parsed.data = vec![0; ids.len() * 4];
+            sort_parsed(&rx, &ids, 4, &mut parsed);
+            prop_assert_eq!(sort_status_block(&rx, &ids, 4), (parsed.outcome, parsed.detail, parsed.data));
         }
 
         #[test]
         fn never_panics(rx in proptest::collection::vec(any::<u8>(), 0..300), ids in proptest::collection::vec(any::<u8>(), 0..12), n in 0usize..40) {
             let (o, d, data) = sort_status_block(&rx, &ids, n);
             prop_assert_eq!((o.len(), d.len(), data.len()), (ids.len(), ids.len(), ids.len() * n));
+        }
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+    use crate::dynamixel::bus::Bus;
+    use crate::dynamixel::link::{SimLink, SimPort};
+    use crate::dynamixel::servo::ServoSpec;
+
+    /// `cargo test --release --lib -- --ignored --nocapture master_cycle_cost`: one 11-servo
+    /// cycle of the master over the native link and servos, as `eica bench servo-line`'s
+    /// virtual loop runs it without Python (a figure to read, not an assertion).
+    #[test]
+    #[ignore]
+    fn master_cycle_cost() {
+        let specs: Vec<ServoSpec> = (1..=11).map(|i| ServoSpec::test(i, 0, 4095)).collect();
+        let mut bus = Bus::new(&specs, 0.005);
+        let mut link = SimLink::new(2_000_000);
+        let mut port = SimPort {
+            link: &mut link,
+            bus: &mut bus,
+        };
+        let ids: Vec<u8> = (1..=11).collect();
+        let mut m = Master::new(&mut port, &ids, 0.005, 0.0005, 0.0).unwrap();
+        let n = 50_000;
+        for round in 0..3 {
+            let t0 = std::time::Instant::now();
+            let mut fresh = 0;
+            for k in 0..n {
+                let g: Vec<i32> = (0..11).map(|j| 1000 + ((k + j) % 2000) as i32).collect();
+                let t = f64::from(round * n + k) * 0.005;
+                let r = m.cycle(&mut port, t, Some(&g), None).unwrap();
+                fresh += r.fresh.len();
+            }
+            let us = t0.elapsed().as_secs_f64() / f64::from(n) * 1e6;
+            println!("{us:.2} us per master cycle ({fresh})");
         }
     }
 }

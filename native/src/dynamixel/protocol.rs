@@ -10,6 +10,8 @@
 //! `FF FF FD FD`; LEN counts the stuffed bytes and the CRC covers the stuffed packet.
 //! Nothing here panics on any input: every slice index is checked first.
 
+use std::borrow::Cow;
+
 use crate::crc16;
 
 pub const HEADER: [u8; 4] = [0xFF, 0xFF, 0xFD, 0x00];
@@ -59,6 +61,27 @@ pub struct Packet {
     pub instruction: u8,
     pub params: Vec<u8>,
     pub error: u8,
+}
+
+/// A decoded packet whose parameters are borrowed from the bytes it was decoded from
+/// unless they held stuffing: the servos execute an instruction without copying it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PacketView<'a> {
+    pub servo_id: u8,
+    pub instruction: u8,
+    pub params: Cow<'a, [u8]>,
+    pub error: u8,
+}
+
+impl PacketView<'_> {
+    pub fn into_owned(self) -> Packet {
+        Packet {
+            servo_id: self.servo_id,
+            instruction: self.instruction,
+            params: self.params.into_owned(),
+            error: self.error,
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,19 +168,18 @@ fn frame_into(out: &mut Vec<u8>, servo_id: u8, parts: &[&[u8]]) -> Result<(), Pa
     let at = out.len();
     out.extend_from_slice(&HEADER);
     out.extend_from_slice(&[servo_id, 0, 0]);
-    let mut matched = 0; // how much of FF FF FD the last raw bytes are
-    for &b in parts.iter().flat_map(|p| p.iter()) {
-        out.push(b);
-        matched = match (matched, b) {
-            (2, 0xFD) => {
-                out.push(0xFD);
-                0
-            }
-            (_, 0xFF) => (matched + 1).min(2),
-            _ => 0,
-        };
+    let region = at + 7;
+    for part in parts {
+        out.extend_from_slice(part);
     }
-    let length = out.len() - at - 7 + 2;
+    // Copied whole, then stuffed only if it holds FF FF FD (few packets do): stuffing is
+    // defined on the concatenated region, so this is `stuff` of it.
+    if find3(&out[region..], 0).is_some() {
+        let stuffed = stuff(&out[region..]);
+        out.truncate(region);
+        out.extend_from_slice(&stuffed);
+    }
+    let length = out.len() - region + 2;
     if length > MAX_LENGTH {
         out.truncate(at);
         return Err(PacketError {
@@ -174,6 +196,18 @@ fn frame_into(out: &mut Vec<u8>, servo_id: u8, parts: &[&[u8]]) -> Result<(), Pa
 
 /// An instruction packet to `servo_id` (0..=0xFE).
 pub fn encode(servo_id: u8, instruction: u8, params: &[u8]) -> Result<Vec<u8>, PacketError> {
+    let mut out = Vec::with_capacity(10 + params.len() + params.len() / 3);
+    encode_into(&mut out, servo_id, instruction, params)?;
+    Ok(out)
+}
+
+/// `encode`, appended to `out`; on an error `out` is left as it was.
+pub fn encode_into(
+    out: &mut Vec<u8>,
+    servo_id: u8,
+    instruction: u8,
+    params: &[u8],
+) -> Result<(), PacketError> {
     if servo_id > BROADCAST_ID {
         return Err(PacketError {
             kind: ErrorKind::Invalid,
@@ -181,7 +215,7 @@ pub fn encode(servo_id: u8, instruction: u8, params: &[u8]) -> Result<Vec<u8>, P
             servo_id: Some(servo_id),
         });
     }
-    frame(servo_id, &[&[instruction], params])
+    frame_into(out, servo_id, &[&[instruction], params])
 }
 
 /// A status packet from `servo_id` with ERROR byte `error`.
@@ -201,6 +235,11 @@ pub fn encode_status_into(
 
 /// Decode exactly one whole packet.
 pub fn decode(packet: &[u8]) -> Result<Packet, PacketError> {
+    decode_view(packet).map(PacketView::into_owned)
+}
+
+/// `decode`, the parameters borrowed from `packet` where they hold no stuffing.
+pub fn decode_view(packet: &[u8]) -> Result<PacketView<'_>, PacketError> {
     if packet.len() < 10 || !packet.starts_with(&HEADER) {
         return Err(PacketError::framing("no Protocol 2.0 header", None));
     }
@@ -227,7 +266,7 @@ pub fn decode(packet: &[u8]) -> Result<Packet, PacketError> {
 
 /// Decode one packet whose header and length field were checked
 /// (`3 <= length <= MAX_LENGTH`, `packet.len() == 7 + length`).
-fn decode_framed(packet: &[u8], sid: u8, length: usize) -> Result<Packet, PacketError> {
+fn decode_framed(packet: &[u8], sid: u8, length: usize) -> Result<PacketView<'_>, PacketError> {
     let end = 5 + length;
     let (Some(body), Some(&lo), Some(&hi)) =
         (packet.get(..end), packet.get(end), packet.get(end + 1))
@@ -242,39 +281,44 @@ fn decode_framed(packet: &[u8], sid: u8, length: usize) -> Result<Packet, Packet
         });
     }
     // most packets hold no FF FF FD: their region is read in place
-    let region: std::borrow::Cow<'_, [u8]> = if find3(&body[7..], 0).is_none() {
-        std::borrow::Cow::Borrowed(&body[7..])
+    let region: Cow<'_, [u8]> = if find3(&body[7..], 0).is_none() {
+        Cow::Borrowed(&body[7..])
     } else {
-        std::borrow::Cow::Owned(unstuff(&body[7..]).map_err(|mut e| {
+        Cow::Owned(unstuff(&body[7..]).map_err(|mut e| {
             e.servo_id = Some(sid);
             e
         })?)
     };
-    let Some((&instruction, rest)) = region.split_first() else {
-        return Err(PacketError::framing(
-            "packet without an instruction",
-            Some(sid),
-        ));
-    };
-    if instruction == STATUS {
-        let Some((&error, params)) = rest.split_first() else {
+    let (instruction, error, from) = match region.first() {
+        None => {
             return Err(PacketError::framing(
-                "status packet without an error byte",
+                "packet without an instruction",
                 Some(sid),
-            ));
-        };
-        return Ok(Packet {
-            servo_id: sid,
-            instruction,
-            params: params.to_vec(),
-            error,
-        });
-    }
-    Ok(Packet {
+            ))
+        }
+        Some(&STATUS) => match region.get(1) {
+            Some(&error) => (STATUS, error, 2),
+            None => {
+                return Err(PacketError::framing(
+                    "status packet without an error byte",
+                    Some(sid),
+                ))
+            }
+        },
+        Some(&instruction) => (instruction, 0, 1),
+    };
+    let params = match region {
+        Cow::Borrowed(r) => Cow::Borrowed(&r[from..]),
+        Cow::Owned(mut r) => {
+            r.drain(..from);
+            Cow::Owned(r)
+        }
+    };
+    Ok(PacketView {
         servo_id: sid,
         instruction,
-        params: rest.to_vec(),
-        error: 0,
+        params,
+        error,
     })
 }
 
@@ -371,7 +415,7 @@ impl StreamParser {
             }
             match decode_framed(&buf[i..i + 7 + length], buf[i + 4], length) {
                 Ok(p) => {
-                    out.push(Ok(p));
+                    out.push(Ok(p.into_owned()));
                     pos = i + 7 + length;
                 }
                 Err(e) => {
@@ -469,6 +513,19 @@ mod tests {
             let pkt = encode(id, ins, &params).unwrap();
             let back = decode(&pkt).unwrap();
             prop_assert_eq!(back, Packet { servo_id: id, instruction: ins, params, error: 0 });
+        }
+
+        #[test]
+        fn a_packet_is_its_stuffed_region_framed(id in 0u8..=0xFE, ins in any::<u8>(), params in proptest::collection::vec(prop_oneof![Just(0xFFu8), Just(0xFD), any::<u8>()], 0..300)) {
+            // the e-Manual's construction, step by step: stuff INST+PARAM, then LEN, then CRC
+            let region = stuff(&[&[ins][..], &params].concat());
+            let mut want = HEADER.to_vec();
+            want.push(id);
+            want.extend_from_slice(&((region.len() + 2) as u16).to_le_bytes());
+            want.extend_from_slice(&region);
+            let crc = crc16::checksum(&want);
+            want.extend_from_slice(&crc.to_le_bytes());
+            prop_assert_eq!(encode(id, ins, &params).unwrap(), want);
         }
 
         #[test]

@@ -15,6 +15,8 @@
 
 use std::sync::Arc;
 
+use smallvec::SmallVec;
+
 use super::protocol::status_error as se;
 use super::table::{self, addr, get, put, Access, Layout, Range, EEPROM_END, TABLE_SIZE};
 
@@ -39,6 +41,10 @@ const CLEAR_KEY: [u8; 4] = *b"DXL\"";
 const CTRL: [u8; 4] = *b"CTRL";
 /// |goal - present| within this many counts sets Moving Status' In-Position bit.
 const IN_POSITION_COUNTS: f64 = 1.0;
+
+/// A write's bytes as they land in the table: (table address, value), in the order written
+/// (a goal write's 4 bytes, or any write of up to 8, without a heap allocation).
+pub type Writes = SmallVec<[(u16, u8); 8]>;
 
 /// What a servo is built with: its EEPROM as configured for the robot, and its motor.
 #[derive(Clone, Debug)]
@@ -85,7 +91,7 @@ pub struct Servo {
     traj_pos: f64,
     traj_vel: f64,
     /// A Reg Write waiting for Action: resolved (address, byte) pairs.
-    registered: Option<Vec<(u16, u8)>>,
+    registered: Option<Writes>,
     backup: Option<Vec<u8>>,
     /// Bus time of the last instruction addressed to this servo (Bus Watchdog).
     pub last_instruction_t: f64,
@@ -202,29 +208,25 @@ impl Servo {
 
     // -- access -----------------------------------------------------------------------------
 
-    /// Resolve a table range to the bytes it stands for: an Indirect Data byte is the byte at
-    /// its Indirect Address. `None`: the range leaves the table.
-    fn resolve(&self, address: u16, length: usize) -> Option<Vec<u16>> {
-        let end = usize::from(address) + length;
-        if end > TABLE_SIZE {
-            return None;
+    /// The table byte a write to byte `b` lands on: an Indirect Data byte's is the byte at
+    /// its Indirect Address.
+    fn target(&self, b: u16) -> u16 {
+        match Layout::indirect_data(b) {
+            Some(k) => get(&self.table, table::indirect_address_at(k), 2, false) as u16,
+            None => b,
         }
-        Some(
-            (usize::from(address)..end)
-                .map(|b| {
-                    let b = b as u16;
-                    match Layout::indirect_data(b) {
-                        Some(k) => get(&self.table, table::indirect_address_at(k), 2, false) as u16,
-                        None => b,
-                    }
-                })
-                .collect(),
-        )
     }
 
     /// Read: Access error for a range that leaves the table. Reserved bytes inside a range
     /// read 0 (as the e-Manual's tools read whole blocks).
     pub fn read(&self, address: u16, length: u16) -> Result<Vec<u8>, u8> {
+        let mut out = Vec::with_capacity(usize::from(length));
+        self.read_into(address, length, &mut out)?;
+        Ok(out)
+    }
+
+    /// `read`, appended to `out` (left as it was on an error).
+    pub fn read_into(&self, address: u16, length: u16, out: &mut Vec<u8>) -> Result<(), u8> {
         let (from, to) = (
             usize::from(address),
             usize::from(address) + usize::from(length),
@@ -232,35 +234,48 @@ impl Servo {
         if to > TABLE_SIZE {
             return Err(se::ACCESS);
         }
-        // `resolve`'s bytes, read as they are resolved (no list of addresses in between)
-        Ok((from..to)
-            .map(|b| match Layout::indirect_data(b as u16) {
-                Some(k) => {
-                    let at = get(&self.table, table::indirect_address_at(k), 2, false);
-                    self.table.get(at as usize).copied().unwrap_or(0)
-                }
-                None => self.table[b],
-            })
-            .collect())
+        // Indirect Data bytes read their targets as they are resolved
+        out.extend((from..to).map(|b| match Layout::indirect_data(b as u16) {
+            Some(k) => {
+                let at = get(&self.table, table::indirect_address_at(k), 2, false);
+                self.table.get(at as usize).copied().unwrap_or(0)
+            }
+            None => self.table[b],
+        }));
+        Ok(())
     }
 
     /// The checks of a write of `data` at `address`, without writing; the resolved bytes.
-    pub fn check_write(&self, address: u16, data: &[u8]) -> Result<Vec<(u16, u8)>, u8> {
-        let targets = self.resolve(address, data.len()).ok_or(se::ACCESS)?;
+    pub fn check_write(&self, address: u16, data: &[u8]) -> Result<Writes, u8> {
+        if usize::from(address) + data.len() > TABLE_SIZE {
+            return Err(se::ACCESS);
+        }
         if data.is_empty() {
             return Err(se::DATA_LENGTH);
         }
-        let writes: Vec<(u16, u8)> = targets.into_iter().zip(data.iter().copied()).collect();
+        let writes: Writes = (address..)
+            .zip(data)
+            .map(|(b, &v)| (self.target(b), v))
+            .collect();
         self.validate(&writes)?;
         Ok(writes)
     }
 
     /// Every register written must be defined, written whole, writable now and in range.
     fn validate(&self, writes: &[(u16, u8)]) -> Result<(), u8> {
-        // the table as it would be after the write, read register by register (no copy)
-        let scratch =
-            |a: u16, size: u8, signed: bool| overlaid(&self.table, writes, a, size, signed);
-        let mut touched: Vec<u16> = Vec::new();
+        // the table as it would be after the write, read register by register (no copy);
+        // a register outside the bytes written is read as it is
+        let (lo, hi) = writes
+            .iter()
+            .fold((u16::MAX, 0), |(lo, hi), w| (lo.min(w.0), hi.max(w.0)));
+        let scratch = |a: u16, size: u8, signed: bool| {
+            if a > hi || a + u16::from(size) <= lo {
+                get(&self.table, a, size, signed)
+            } else {
+                overlaid(&self.table, writes, a, size, signed)
+            }
+        };
+        let mut touched: SmallVec<[u16; 8]> = SmallVec::new();
         for &(b, _) in writes {
             let owner = *self.layout.owner.get(usize::from(b)).ok_or(se::ACCESS)?;
             if owner == u16::MAX {
