@@ -440,7 +440,6 @@ impl Master {
             .map_err(MasterError::Link)?;
         self.sorted.sort(&self.rx, &self.ids, STATE_LEN);
         self.reads += 1;
-        let n = self.ids.len();
         let fresh: Vec<bool> = self
             .sorted
             .outcome
@@ -467,8 +466,8 @@ impl Master {
         self.check_goals(&sorted.data, &fresh);
         self.sorted = sorted;
         // an alert bit is only seen in a valid status; the servos blocked already told us
-        for i in 0..n {
-            if fresh[i] && self.sorted.detail[i] & p::ALERT_BIT != 0 && !self.blocked[i] {
+        for (i, &f) in fresh.iter().enumerate() {
+            if f && self.sorted.detail[i] & p::ALERT_BIT != 0 && !self.blocked[i] {
                 self.hardware_error(link, i)?;
             }
         }
@@ -856,10 +855,11 @@ mod tests {
                     rx[k] ^= 1 << bit;
                 }
             }
-            let mut parsed = Sorted::default();
-            parsed.outcome = vec![outcome::NO_RESPONSE; ids.len()];
-            parsed.detail = vec![0; ids.len()];
-            parsed.data = vec![0; ids.len() * 4];
+            let mut parsed = Sorted {
+                outcome: vec![outcome::NO_RESPONSE; ids.len()],
+                detail: vec![0; ids.len()],
+                data: vec![0; ids.len() * 4],
+            };
             sort_parsed(&rx, &ids, 4, &mut parsed);
             prop_assert_eq!(sort_status_block(&rx, &ids, 4), (parsed.outcome, parsed.detail, parsed.data));
         }
@@ -899,7 +899,7 @@ mod timing {
             let t0 = std::time::Instant::now();
             let mut fresh = 0;
             for k in 0..n {
-                let g: Vec<i32> = (0..11).map(|j| 1000 + ((k + j) % 2000) as i32).collect();
+                let g: Vec<i32> = (0..11).map(|j| 1000 + (k + j) % 2000).collect();
                 let t = f64::from(round * n + k) * 0.005;
                 let r = m.cycle(&mut port, t, Some(&g), None).unwrap();
                 fresh += r.fresh.len();
