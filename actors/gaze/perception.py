@@ -268,8 +268,8 @@ class RobotHead(Process):
         if js is None:
             return
         q, (iy, ip, ir) = js.positions, self._neck
-        (x, y, z), (u, v, w) = self._kin.pose_of(q[iy], q[ip], q[ir])
-        self.ctx.bus.publish(self._key, HeadPose(self.now, (x, y, z), (u, v, w), True))
+        position, direction = self._kin.pose_of(q[iy], q[ip], q[ir])
+        self.ctx.bus.publish(self._key, HeadPose(self.now, position, direction, True))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

@@ -10,6 +10,7 @@ use pyo3::prelude::*;
 use crate::kinematics::{rotation, Head, Mat3, Vec3};
 
 type Floats<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+type Pose3 = ((f64, f64, f64), (f64, f64, f64));
 
 fn three(v: Vec<f64>, what: &str) -> PyResult<Vec3> {
     <Vec3>::try_from(v)
@@ -140,9 +141,10 @@ impl HeadKinematics {
     }
 
     /// One pose as floats: (head position (x, y, z) m, line of sight (x, y, z)).
-    fn pose_of(&self, yaw: f64, pitch: f64, roll: f64) -> (Vec3, Vec3) {
+    /// Tuples, as the stub says (a `[f64; 3]` would reach Python as a list).
+    fn pose_of(&self, yaw: f64, pitch: f64, roll: f64) -> Pose3 {
         let (p, r) = self.head.pose([yaw, pitch, roll]);
-        (p, [r[0][0], r[1][0], r[2][0]])
+        ((p[0], p[1], p[2]), (r[0][0], r[1][0], r[2][0]))
     }
 
     /// Neck angles (yaw, pitch, roll) rad that look at the world point (x, y, z) m.
