@@ -13,7 +13,7 @@ use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 use crate::dynamixel::bus::Reply;
 use crate::dynamixel::joints::{Drive, JointMap};
 use crate::dynamixel::link::{Impair, SimLink as RustLink};
-use crate::dynamixel::master::{Detected, Event, Link, Master, MasterError, Report};
+use crate::dynamixel::master::{Detected, Event, Link, Master, MasterError, Report, Row};
 use crate::py_bus::{packet_error, ServoBus};
 
 /// The simulated half-duplex serial link over a `ServoBus` (see link.rs). `bus`: the
@@ -246,7 +246,7 @@ fn master_err(e: MasterError<PyErr>) -> PyErr {
 
 /// A report's array, made into a new NumPy array on each access (a caller that reads none
 /// pays for none).
-pub struct Lazy<T>(Vec<T>);
+pub struct Lazy<T>(Row<T>);
 
 impl<'py, T: numpy::Element + Copy> IntoPyObject<'py> for &Lazy<T> {
     type Target = PyArray1<T>;
@@ -469,10 +469,19 @@ fn cast_into<'py, T: numpy::Element + Copy>(
     Ok(out.readonly().as_array().to_vec())
 }
 
-/// Goals in counts as (n,) int32: an int32 buffer of n (a NumPy row) is copied through the
-/// buffer protocol, which skips NumPy's type lookups and borrow tracking (a 200 Hz cycle
-/// pays them cold); anything else is cast as `cast_into` casts.
+/// Goals in counts as (n,) int32: a contiguous int32 NumPy row of n is copied as it is (no
+/// borrow tracking, and not through the buffer protocol, whose export builds and frees a
+/// format string and shape per call: a 200 Hz cycle pays every line of code it runs cold);
+/// another int32 buffer of n through the buffer protocol; anything else is cast as
+/// `cast_into` casts.
 fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<i32>> {
+    if let Ok(a) = values.cast::<PyArray1<i32>>() {
+        if let Ok(v) = a.to_vec() {
+            if v.len() == n {
+                return Ok(v);
+            }
+        }
+    }
     if let Ok(b) = PyBuffer::<i32>::get(values) {
         if b.dimensions() == 1 && b.item_count() == n {
             return b.to_vec(values.py());

@@ -9,6 +9,8 @@
 use std::borrow::Cow;
 use std::sync::Arc;
 
+use smallvec::{smallvec, SmallVec};
+
 use super::protocol::{self as p, inst, status_error as se, PacketError, PacketView, StreamParser};
 use super::servo::{Servo, ServoSpec};
 use super::table::{addr, Layout, XM430_W350, XM540_W270};
@@ -44,7 +46,13 @@ pub struct Bus {
 }
 
 /// One status packet to send: servo index, error number, parameters.
-type Answer = (usize, u8, Vec<u8>);
+type Answer = (usize, u8, Data);
+/// An answer's parameters: inline up to 24 bytes (a sync read of the 20-byte state).
+type Data = SmallVec<[u8; 24]>;
+/// The answers to one instruction: inline for up to 16 servos.
+type Answers = SmallVec<[Answer; 16]>;
+/// The servos an instruction addresses: (index, answers).
+type Targets = SmallVec<[(usize, bool); 16]>;
 
 impl Bus {
     pub fn new(specs: &[ServoSpec], cycle_s: f64) -> Self {
@@ -194,11 +202,11 @@ impl Bus {
     /// The status packets of `answers`, framed into one buffer; with `merge`, equal sized
     /// packets that start together stay one `Reply` (a sync read's answers), else each is
     /// its own.
-    fn frame(&self, answers: Vec<Answer>, t: f64, merge: bool, out: &mut Vec<Reply>) {
+    fn frame(&self, answers: Answers, t: f64, merge: bool, out: &mut Vec<Reply>) {
         let size: usize = answers.iter().map(|a| 11 + a.2.len() + a.2.len() / 3).sum();
         let mut data = Vec::with_capacity(size);
         // per packet framed: (end in `data`, start time, servo id)
-        let mut packets: Vec<(usize, f64, u8)> = Vec::with_capacity(answers.len());
+        let mut packets: SmallVec<[(usize, f64, u8); 16]> = SmallVec::new();
         for (i, number, params) in answers {
             let s = &self.servos[i];
             let err = self.error_byte(i, number);
@@ -240,17 +248,17 @@ impl Bus {
             return;
         }
         let Some(sid) = e.servo_id else { return };
-        let answers: Vec<Answer> = self
+        let answers: Answers = self
             .unicast(sid)
             .into_iter()
-            .map(|i| (i, se::CRC, Vec::new()))
+            .map(|i| (i, se::CRC, Data::new()))
             .collect();
         self.frame(answers, t, false, out);
     }
 
     /// Servos that take a packet to `sid` as theirs (by ID; Secondary ID too: those execute
     /// but never answer), each with whether it answers.
-    fn addressed(&self, sid: u8) -> Vec<(usize, bool)> {
+    fn addressed(&self, sid: u8) -> Targets {
         self.servos
             .iter()
             .enumerate()
@@ -303,7 +311,7 @@ impl Bus {
     }
 
     /// Execute one instruction packet; the status packets it calls for.
-    fn execute(&mut self, pkt: &PacketView<'_>, t: f64) -> Vec<Answer> {
+    fn execute(&mut self, pkt: &PacketView<'_>, t: f64) -> Answers {
         let sid = pkt.servo_id;
         let broadcast = sid == p::BROADCAST_ID;
         let targets = self.addressed(sid);
@@ -311,11 +319,11 @@ impl Bus {
             self.servos[i].last_instruction_t = t;
         }
         let params: &[u8] = &pkt.params;
-        let mut out: Vec<Answer> = Vec::new();
+        let mut out = Answers::new();
         // Unicast instructions: one status from each addressed servo (never for broadcasts
         // but Ping's).
-        let each = |bus: &mut Bus, f: &mut dyn FnMut(&mut Servo) -> (u8, Vec<u8>)| {
-            let mut out = Vec::new();
+        let each = |bus: &mut Bus, f: &mut dyn FnMut(&mut Servo) -> (u8, Data)| {
+            let mut out = Answers::new();
             for &(i, answers) in &targets {
                 let (number, data) = f(&mut bus.servos[i]);
                 if answers && !broadcast && bus.returns(i, pkt.instruction) {
@@ -333,7 +341,7 @@ impl Bus {
                         out.push((
                             i,
                             0,
-                            vec![m as u8, (m >> 8) as u8, s.reg(addr::FIRMWARE_VERSION) as u8],
+                            smallvec![m as u8, (m >> 8) as u8, s.reg(addr::FIRMWARE_VERSION) as u8],
                         ));
                     }
                 }
@@ -344,17 +352,17 @@ impl Bus {
                 }
                 out = each(self, &mut |s| match addr_len(params) {
                     Some((a, n)) => match s.read(a, n) {
-                        Ok(d) => (0, d),
-                        Err(e) => (e, Vec::new()),
+                        Ok(d) => (0, Data::from_vec(d)),
+                        Err(e) => (e, Data::new()),
                     },
-                    None => (se::DATA_LENGTH, Vec::new()),
+                    None => (se::DATA_LENGTH, Data::new()),
                 });
             }
             inst::WRITE | inst::REG_WRITE => {
                 let reg = pkt.instruction == inst::REG_WRITE;
                 out = each(self, &mut |s| {
                     if params.len() < 3 {
-                        return (se::DATA_LENGTH, Vec::new());
+                        return (se::DATA_LENGTH, Data::new());
                     }
                     let a = u16::from_le_bytes([params[0], params[1]]);
                     let e = if reg {
@@ -362,7 +370,7 @@ impl Bus {
                     } else {
                         s.write(a, &params[2..])
                     };
-                    (e, Vec::new())
+                    (e, Data::new())
                 });
             }
             inst::ACTION => {
@@ -373,7 +381,7 @@ impl Bus {
                         } else {
                             se::DATA_LENGTH
                         },
-                        Vec::new(),
+                        Data::new(),
                     )
                 });
             }
@@ -383,7 +391,7 @@ impl Bus {
                     return out; // not performed for a broadcast Reset All
                 }
                 // the status goes out (from the old ID) before the reset
-                let answers: Vec<Answer> = targets
+                let answers: Answers = targets
                     .iter()
                     .filter(|&&(i, a)| a && !broadcast && self.returns(i, inst::FACTORY_RESET))
                     .map(|&(i, _)| {
@@ -392,7 +400,7 @@ impl Bus {
                             Some(0xFF | 0x01 | 0x02) => 0,
                             _ => se::DATA_RANGE,
                         };
-                        (i, number, Vec::new())
+                        (i, number, Data::new())
                     })
                     .collect();
                 let framed = answers;
@@ -406,7 +414,7 @@ impl Bus {
                 return framed;
             }
             inst::REBOOT => {
-                let answers: Vec<Answer> = targets
+                let answers: Answers = targets
                     .iter()
                     .filter(|&&(i, a)| a && !broadcast && self.returns(i, inst::REBOOT))
                     .map(|&(i, _)| {
@@ -417,7 +425,7 @@ impl Bus {
                             } else {
                                 se::DATA_LENGTH
                             },
-                            Vec::new(),
+                            Data::new(),
                         )
                     })
                     .collect();
@@ -435,8 +443,10 @@ impl Bus {
                 }
                 return answers;
             }
-            inst::CLEAR => out = each(self, &mut |s| (s.clear(params), Vec::new())),
-            inst::CONTROL_TABLE_BACKUP => out = each(self, &mut |s| (s.backup(params), Vec::new())),
+            inst::CLEAR => out = each(self, &mut |s| (s.clear(params), Data::new())),
+            inst::CONTROL_TABLE_BACKUP => {
+                out = each(self, &mut |s| (s.backup(params), Data::new()))
+            }
             inst::SYNC_READ
             | inst::SYNC_WRITE
             | inst::BULK_READ
@@ -450,14 +460,14 @@ impl Bus {
                     inst::SYNC_READ => self.sync_read(params),
                     inst::SYNC_WRITE => {
                         self.sync_write(params);
-                        Vec::new()
+                        Answers::new()
                     }
                     inst::BULK_READ => self.bulk_read(params),
                     inst::BULK_WRITE => {
                         self.bulk_write(params);
-                        Vec::new()
+                        Answers::new()
                     }
-                    _ => Vec::new(), // fast reads: framed by `fast_read` in `receive_fast`
+                    _ => Answers::new(), // fast reads: framed by `fast_read` in `receive_fast`
                 };
             }
             _ => return self.instruction_error(&targets, pkt.instruction),
@@ -465,24 +475,25 @@ impl Bus {
         out
     }
 
-    fn instruction_error(&self, targets: &[(usize, bool)], instruction: u8) -> Vec<Answer> {
+    fn instruction_error(&self, targets: &[(usize, bool)], instruction: u8) -> Answers {
         targets
             .iter()
             .filter(|&&(i, a)| a && self.returns(i, instruction))
-            .map(|&(i, _)| (i, se::INSTRUCTION, Vec::new()))
+            .map(|&(i, _)| (i, se::INSTRUCTION, Data::new()))
             .collect()
     }
 
     fn read_answer(&self, i: usize, a: u16, n: u16) -> Answer {
-        match self.servos[i].read(a, n) {
-            Ok(d) => (i, 0, d),
-            Err(e) => (i, e, Vec::new()),
+        let mut d = Data::new();
+        match self.servos[i].read_into(a, n, &mut d) {
+            Ok(()) => (i, 0, d),
+            Err(e) => (i, e, Data::new()),
         }
     }
 
-    fn sync_read(&self, params: &[u8]) -> Vec<Answer> {
+    fn sync_read(&self, params: &[u8]) -> Answers {
         let Some((a, n)) = params.get(..4).and_then(addr_len) else {
-            return Vec::new();
+            return Answers::new();
         };
         params[4..]
             .iter()
@@ -507,9 +518,9 @@ impl Bus {
         }
     }
 
-    fn bulk_read(&self, params: &[u8]) -> Vec<Answer> {
+    fn bulk_read(&self, params: &[u8]) -> Answers {
         if params.is_empty() || params.len() % 5 != 0 {
-            return Vec::new();
+            return Answers::new();
         }
         params
             .chunks_exact(5)
@@ -546,7 +557,7 @@ impl Bus {
     /// Fast Sync Read / Fast Bulk Read: one status packet (ID 0xFE) carrying, per servo,
     /// ERROR, ID, data and a CRC field; the packet's own CRC ends it.
     pub fn fast_read(&self, pkt: &PacketView<'_>, t: f64) -> Option<Reply> {
-        let answers: Vec<Answer> = match pkt.instruction {
+        let answers: Answers = match pkt.instruction {
             inst::FAST_SYNC_READ => self.sync_read(&pkt.params),
             inst::FAST_BULK_READ => self.bulk_read(&pkt.params),
             _ => return None,

@@ -10,6 +10,8 @@
 //! master reads Hardware Error Status and Present Temperature at once and blocks the
 //! servo's goal writes until a reboot succeeds.
 
+use smallvec::SmallVec;
+
 use super::protocol::{self as p, inst, ErrorKind, Packet, PacketError, StreamParser, STATUS};
 use super::table::addr;
 
@@ -231,12 +233,16 @@ pub struct Report {
     pub t_start: f64,
     pub t_end: f64,
     pub overrun: bool,
-    pub fresh: Vec<bool>,
-    pub goal: Vec<i32>,
-    pub present: Vec<i32>,
-    pub velocity: Vec<i32>,
+    pub fresh: Row<bool>,
+    pub goal: Row<i32>,
+    pub present: Row<i32>,
+    pub velocity: Row<i32>,
     pub events: Vec<Event>,
 }
+
+/// A report's per-servo row: inline up to 16 servos (a line has 11), so a cycle's report
+/// allocates nothing.
+pub type Row<T> = SmallVec<[T; 16]>;
 
 /// A caller's mistake (not a bus fault: those are events).
 #[derive(Clone, Debug, PartialEq)]
@@ -440,7 +446,7 @@ impl Master {
             .map_err(MasterError::Link)?;
         self.sorted.sort(&self.rx, &self.ids, STATE_LEN);
         self.reads += 1;
-        let fresh: Vec<bool> = self
+        let fresh: Row<bool> = self
             .sorted
             .outcome
             .iter()
@@ -478,14 +484,15 @@ impl Master {
             t_end: self.t,
             overrun: self.t - start > self.cycle_s,
             fresh,
-            goal: self.goal.clone(),
-            present: self.present.clone(),
-            velocity: self.velocity.clone(),
+            goal: Row::from_slice(&self.goal),
+            present: Row::from_slice(&self.present),
+            velocity: Row::from_slice(&self.velocity),
             events: std::mem::take(&mut self.events),
         })
     }
 
     /// Events for the servos that did not answer validly.
+    #[cold]
     fn report(&mut self, outcomes: &[u8], details: &[u8], t: f64) {
         for (i, (&o, &d)) in outcomes.iter().zip(details).enumerate() {
             let (kind, detail) = match o {
@@ -528,6 +535,7 @@ impl Master {
         }
     }
 
+    #[cold]
     fn hardware_error<L: Link + ?Sized>(&mut self, link: &mut L, i: usize) -> Res<(), L::Error> {
         let sid = self.ids[i];
         let bits = self.read(link, sid, addr::HARDWARE_ERROR_STATUS, 1, self.t)?;
@@ -556,6 +564,7 @@ impl Master {
         Ok(())
     }
 
+    #[cold]
     fn event(&mut self, i: usize, t: f64, kind: Detected, detail: String) {
         let ev = Event {
             t,
@@ -793,8 +802,8 @@ mod tests {
         let r = m
             .cycle(&mut port, 0.0, Some(&[2000, 2100, 2200]), None)
             .unwrap();
-        assert_eq!(r.fresh, [true; 3]);
-        assert_eq!(r.goal, [2000, 2100, 2200]);
+        assert_eq!(r.fresh[..], [true; 3]);
+        assert_eq!(r.goal[..], [2000, 2100, 2200]);
         assert!(r.events.is_empty() && !r.overrun);
         port.bus.servos[1].raise_hw_error(0x20);
         let r = m
@@ -907,5 +916,51 @@ mod timing {
             let us = t0.elapsed().as_secs_f64() / f64::from(n) * 1e6;
             println!("{us:.2} us per master cycle ({fresh})");
         }
+    }
+
+    /// `cargo test --release --lib -- --ignored --nocapture master_cold_cycle`: one cycle
+    /// after a 5 ms sleep (caches cold, as at 200 Hz in real time) against back to back,
+    /// median µs (a figure to read, not an assertion).
+    #[test]
+    #[ignore]
+    fn master_cold_cycle() {
+        let specs: Vec<ServoSpec> = (1..=11).map(|i| ServoSpec::test(i, 0, 4095)).collect();
+        let mut bus = Bus::new(&specs, 0.005);
+        let mut link = SimLink::new(2_000_000);
+        let mut port = SimPort {
+            link: &mut link,
+            bus: &mut bus,
+        };
+        let ids: Vec<u8> = (1..=11).collect();
+        let mut m = Master::new(&mut port, &ids, 0.005, 0.0005, 0.0).unwrap();
+        let mut junk = vec![0u8; 8 << 20];
+        for (label, sleep, evict) in [
+            ("hot", false, false),
+            ("sleep", true, false),
+            ("evict", false, true),
+            ("hot", false, false),
+            ("sleep", true, false),
+        ] {
+            let mut lat = Vec::new();
+            for k in 0..400 {
+                let g: Vec<i32> = (0..11).map(|j| 1000 + (k + j) % 2000).collect();
+                let t = f64::from(k) * 0.005 + 10.0 * lat.len() as f64;
+                if sleep {
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                }
+                if evict {
+                    for (i, b) in junk.iter_mut().enumerate().step_by(64) {
+                        *b = b.wrapping_add(i as u8);
+                    }
+                }
+                let t0 = std::time::Instant::now();
+                let r = m.cycle(&mut port, t, Some(&g), None).unwrap();
+                lat.push(t0.elapsed().as_secs_f64() * 1e6);
+                std::hint::black_box(r);
+            }
+            lat.sort_by(f64::total_cmp);
+            println!("{label}: median {:.1} us, p25 {:.1}", lat[200], lat[100]);
+        }
+        std::hint::black_box(junk);
     }
 }

@@ -137,6 +137,17 @@ impl Servo {
         self.table[usize::from(a)]
     }
 
+    /// The 4-byte register at `a`, unsigned: `reg` without the layout's lookup (the motion
+    /// step reads its registers every cycle; a test holds them to the layout's sizes).
+    fn u32_at(&self, a: u16) -> i64 {
+        get(&self.table, a, 4, false)
+    }
+
+    /// The 4-byte register at `a`, signed.
+    fn i32_at(&self, a: u16) -> i64 {
+        get(&self.table, a, 4, true)
+    }
+
     pub fn torque_on(&self) -> bool {
         self.byte(addr::TORQUE_ENABLE) == 1
     }
@@ -226,7 +237,12 @@ impl Servo {
     }
 
     /// `read`, appended to `out` (left as it was on an error).
-    pub fn read_into(&self, address: u16, length: u16, out: &mut Vec<u8>) -> Result<(), u8> {
+    pub fn read_into(
+        &self,
+        address: u16,
+        length: u16,
+        out: &mut impl Extend<u8>,
+    ) -> Result<(), u8> {
         let (from, to) = (
             usize::from(address),
             usize::from(address) + usize::from(length),
@@ -460,16 +476,16 @@ impl Servo {
             self.write_present(0.0);
             return;
         }
-        let vmax = self.reg(addr::VELOCITY_LIMIT) as f64 * COUNTS_S_PER_VELOCITY_UNIT;
-        let pv = self.reg(addr::PROFILE_VELOCITY) as f64 * COUNTS_S_PER_VELOCITY_UNIT;
-        let pa = self.reg(addr::PROFILE_ACCELERATION) as f64 * COUNTS_S2_PER_ACCEL_UNIT;
+        let vmax = self.u32_at(addr::VELOCITY_LIMIT) as f64 * COUNTS_S_PER_VELOCITY_UNIT;
+        let pv = self.u32_at(addr::PROFILE_VELOCITY) as f64 * COUNTS_S_PER_VELOCITY_UNIT;
+        let pa = self.u32_at(addr::PROFILE_ACCELERATION) as f64 * COUNTS_S2_PER_ACCEL_UNIT;
         match mode {
             3..=5 => {
-                let mut g = self.reg(addr::GOAL_POSITION) as f64;
+                let mut g = self.i32_at(addr::GOAL_POSITION) as f64;
                 if mode == 3 {
                     // max then min, as the control table's limits are applied
-                    g = g.max(self.reg(addr::MIN_POSITION_LIMIT) as f64);
-                    g = g.min(self.reg(addr::MAX_POSITION_LIMIT) as f64);
+                    g = g.max(self.u32_at(addr::MIN_POSITION_LIMIT) as f64);
+                    g = g.min(self.u32_at(addr::MAX_POSITION_LIMIT) as f64);
                 }
                 self.profile(g, pv, pa, dt);
                 let mut v = (self.traj_pos - self.pos) * k;
@@ -484,7 +500,7 @@ impl Servo {
             }
             1 => {
                 // velocity control: the profile's acceleration limit, then the velocity limit
-                let goal = (self.reg(addr::GOAL_VELOCITY) as f64 * COUNTS_S_PER_VELOCITY_UNIT)
+                let goal = (self.i32_at(addr::GOAL_VELOCITY) as f64 * COUNTS_S_PER_VELOCITY_UNIT)
                     .clamp(-vmax, vmax);
                 let dv = goal - self.traj_vel;
                 let step = if pa > 0.0 {
@@ -647,6 +663,25 @@ mod tests {
             &ServoSpec::test(1, 1024, 3072),
             Arc::new(Layout::new(XM430_W350)),
         )
+    }
+
+    #[test]
+    fn the_motion_step_reads_its_registers_as_the_layout_defines_them() {
+        for model in [table::XM430_W350, table::XM540_W270] {
+            let l = Layout::new(model);
+            for (a, signed) in [
+                (addr::VELOCITY_LIMIT, false),
+                (addr::PROFILE_VELOCITY, false),
+                (addr::PROFILE_ACCELERATION, false),
+                (addr::GOAL_POSITION, true),
+                (addr::MIN_POSITION_LIMIT, false),
+                (addr::MAX_POSITION_LIMIT, false),
+                (addr::GOAL_VELOCITY, true),
+            ] {
+                let r = l.reg_at(a).unwrap();
+                assert_eq!((r.size, r.signed), (4, signed), "{}", r.name);
+            }
+        }
     }
 
     #[test]
