@@ -49,8 +49,9 @@ pub struct Bus {
 type Answer = (usize, u8, Data);
 /// An answer's parameters: inline up to 24 bytes (a sync read of the 20-byte state).
 type Data = SmallVec<[u8; 24]>;
-/// The answers to one instruction: inline for up to 16 servos.
-type Answers = SmallVec<[Answer; 16]>;
+/// The answers to one instruction (a `Vec`, not inline: they are moved from the servos to
+/// the framing, and an inline block would be copied at each move).
+type Answers = Vec<Answer>;
 /// The servos an instruction addresses: (index, answers).
 type Targets = SmallVec<[(usize, bool); 16]>;
 
@@ -154,11 +155,20 @@ impl Bus {
                 return replies;
             }
         }
+        self.receive_parsed(data, t, merge, &mut replies);
+        replies
+    }
+
+    /// `receive` through the resynchronising parser: a packet split or bad, or bytes
+    /// buffered (faults; out of the healthy cycle's code).
+    #[cold]
+    #[inline(never)]
+    fn receive_parsed(&mut self, data: &[u8], t: f64, merge: bool, replies: &mut Vec<Reply>) {
         for item in self.parser.feed(data) {
             match item {
                 Err(e) => {
                     self.bad_packets_in += 1;
-                    self.crc_reply(&e, t, &mut replies);
+                    self.crc_reply(&e, t, replies);
                 }
                 Ok(pkt) => {
                     let view = PacketView {
@@ -167,11 +177,10 @@ impl Bus {
                         params: Cow::Borrowed(&pkt.params),
                         error: pkt.error,
                     };
-                    self.take(&view, t, merge, &mut replies);
+                    self.take(&view, t, merge, replies);
                 }
             }
         }
-        replies
     }
 
     /// A packet that reached the servos whole and valid: executed, its answers framed.
@@ -243,6 +252,7 @@ impl Bus {
         }
     }
 
+    #[cold]
     fn crc_reply(&self, e: &PacketError, t: f64, out: &mut Vec<Reply>) {
         if e.kind != p::ErrorKind::Crc {
             return;
@@ -312,6 +322,27 @@ impl Bus {
 
     /// Execute one instruction packet; the status packets it calls for.
     fn execute(&mut self, pkt: &PacketView<'_>, t: f64) -> Answers {
+        // A line's every cycle: a broadcast Sync Write and Sync Read, dispatched here so that
+        // the code they run stays small and together (a 200 Hz cycle runs it with cold
+        // caches); every other instruction in `execute_any`.
+        if pkt.servo_id == p::BROADCAST_ID {
+            if let inst::SYNC_WRITE | inst::SYNC_READ = pkt.instruction {
+                for (i, _) in self.addressed(p::BROADCAST_ID) {
+                    self.servos[i].last_instruction_t = t;
+                }
+                if pkt.instruction == inst::SYNC_READ {
+                    return self.sync_read(&pkt.params);
+                }
+                self.sync_write(&pkt.params);
+                return Answers::new();
+            }
+        }
+        self.execute_any(pkt, t)
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn execute_any(&mut self, pkt: &PacketView<'_>, t: f64) -> Answers {
         let sid = pkt.servo_id;
         let broadcast = sid == p::BROADCAST_ID;
         let targets = self.addressed(sid);
@@ -556,6 +587,7 @@ impl Bus {
 
     /// Fast Sync Read / Fast Bulk Read: one status packet (ID 0xFE) carrying, per servo,
     /// ERROR, ID, data and a CRC field; the packet's own CRC ends it.
+    #[cold]
     pub fn fast_read(&self, pkt: &PacketView<'_>, t: f64) -> Option<Reply> {
         let answers: Answers = match pkt.instruction {
             inst::FAST_SYNC_READ => self.sync_read(&pkt.params),
