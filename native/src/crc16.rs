@@ -3,11 +3,9 @@
 
 use crc::{Crc, Table, CRC_16_UMTS};
 
-// A static, not a const: a const's table would be copied to each use. One 256-entry table
-// (512 bytes, 8 cache lines), not slice-by-16 (8 KiB): at 200 Hz every cycle starts with
-// cold caches, and the lines a cycle touches cost more than the ~2x hot speed of
-// slice-by-16 on packets of 31-70 bytes (decision 0206).
-static DYNAMIXEL: Crc<u16, Table<1>> = Crc::<u16, Table<1>>::new(&CRC_16_UMTS);
+// A static, not a const: a const's table would be copied to each use. Slice-by-16 tables
+// (8 KiB): a status packet is ~31 bytes, a sync write ~70.
+static DYNAMIXEL: Crc<u16, Table<16>> = Crc::<u16, Table<16>>::new(&CRC_16_UMTS);
 
 /// The CRC of `data`.
 pub fn checksum(data: &[u8]) -> u16 {
