@@ -934,6 +934,7 @@ mod timing {
         let ids: Vec<u8> = (1..=11).collect();
         let mut m = Master::new(&mut port, &ids, 0.005, 0.0005, 0.0).unwrap();
         let mut junk = vec![0u8; 8 << 20];
+        let mut cycle = 0u32; // one line cycle of bus time per call, across the variants
         for (label, sleep, evict) in [
             ("hot", false, false),
             ("sleep", true, false),
@@ -944,7 +945,8 @@ mod timing {
             let mut lat = Vec::new();
             for k in 0..400 {
                 let g: Vec<i32> = (0..11).map(|j| 1000 + (k + j) % 2000).collect();
-                let t = f64::from(k) * 0.005 + 10.0 * lat.len() as f64;
+                cycle += 1;
+                let t = f64::from(cycle) * 0.005;
                 if sleep {
                     std::thread::sleep(std::time::Duration::from_millis(5));
                 }
