@@ -523,3 +523,17 @@ class GovernorCore:
     def watchdog_s(self) -> float: ...
     @watchdog_s.setter
     def watchdog_s(self, value: float) -> None: ...
+
+# --- MCAP (eica_async/record/_mcap_scan.py) --------------------------------------------
+class McapScanError(ValueError):
+    """What is wrong with an MCAP file (the caller adds its name)."""
+
+def mcap_scan(data: bytes, decompress: Callable[[str, bytes, int], bytes], encoding: str,
+              ) -> tuple[list[tuple[int, bytes]], list[tuple[str, int, int, bytes]]]:
+    """The data section of ``data`` (a whole MCAP file), every CRC checked:
+    ``(records, entries)``: the header, channel and metadata records as ``(opcode, body)``
+    in file order; the messages on channels of ``encoding`` as ``(topic, log_time ns,
+    sequence, payload)`` in (log time, sequence) order. ``decompress(compression, data,
+    uncompressed_size)`` unpacks a compressed chunk; what it raises comes back as raised.
+    A message on a channel no record defines, a record running past its end, a CRC that
+    fails: ``McapScanError``."""

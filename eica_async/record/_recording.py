@@ -14,15 +14,15 @@ stored as MCAP metadata.
 from __future__ import annotations
 
 import contextlib
+import functools
 import gc
 import json
 import math
 import platform
 import struct
 import zlib
-from collections.abc import Container, Iterator, Sequence
+from collections.abc import Callable, Container, Iterator, Sequence
 from importlib.metadata import version
-from operator import attrgetter
 from pathlib import Path
 from typing import IO, Any, NamedTuple
 
@@ -78,6 +78,9 @@ class Tap:
                  skip: Container[str] = ()) -> None:
         self.clock, self.codec, self.batch = clock, codec, max(1, batch)
         self.skip = skip
+        # whether a key is skipped, asked of ``skip`` once per key: a replay's ``skip``
+        # matches key patterns, and every message of the run comes through here
+        self._skipped: dict[str, bool] = {}
         # Live clocks may count from any origin (the epoch): times are kept from the
         # tap's start, so a live recording replays from 0 like a virtual one.
         self.origin = 0.0 if clock.zero_based else clock.now()
@@ -89,7 +92,10 @@ class Tap:
         self._sub: Subscription | None = transport.subscribe(keyexpr, self._on_message)
 
     def _on_message(self, key: str, msg: Message) -> None:
-        if key in self.skip:
+        skipped = self._skipped.get(key)
+        if skipped is None:
+            skipped = self._skipped[key] = key in self.skip
+        if skipped:
             return
         pending = self._pending
         pending.append((key, self._now(), msg))
@@ -252,7 +258,7 @@ def read_entries(path: str | Path) -> tuple[list[Entry], dict[str, str]]:
     name = str(path)
     try:
         with open(path, "rb") as fh, _collector_paused():
-            found = scan(fh.read())
+            found = scan(fh.read(), ENCODING)
             _check_summary(fh, name)
     except FileNotFoundError:
         raise RecordingError(f"{name}: no such file") from None
@@ -270,7 +276,7 @@ def read_entries(path: str | Path) -> tuple[list[Entry], dict[str, str]]:
     if "duration_s" not in meta:
         raise RecordingError(f"{name}: the recording was not closed (no end metadata)")
     with _collector_paused():
-        return _entries(found, name), meta
+        return _entries(found), meta
 
 
 @contextlib.contextmanager
@@ -287,19 +293,14 @@ def _collector_paused() -> Iterator[None]:
             gc.enable()
 
 
-def _entries(found: Scan, name: str) -> list[Entry]:
-    # The JSON copies are for viewers; the recording is the msgpack channels.
-    topics = {c.id: c.topic for c in found.channels if c.message_encoding == ENCODING}
-    others = {c.id for c in found.channels} - topics.keys()
-    entries: list[Entry] = []
-    for channel, t_ns, seq, data in found.messages:
-        key = topics.get(channel)
-        if key is not None:
-            entries.append(Entry(key, t_ns, seq, data))
-        elif channel not in others:
-            raise RecordingError(f"{name}: message on unknown channel {channel}")
-    entries.sort(key=attrgetter("t_ns", "seq"))
-    return entries
+# An entry made from its row by C calls alone (``Entry(*row)`` runs a Python ``__new__``):
+# a recording holds tens of thousands.
+_entry: Callable[[tuple[str, int, int, bytes]], Entry] = functools.partial(tuple.__new__, Entry)
+
+
+def _entries(found: Scan) -> list[Entry]:
+    # The JSON copies are for viewers: the scan kept the msgpack channels (the recording).
+    return list(map(_entry, found.entries))
 
 
 _FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary_start, summary_offset_start, crc

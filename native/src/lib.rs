@@ -12,6 +12,7 @@ pub mod gazemap;
 pub mod head;
 pub mod humanhead;
 pub mod kinematics;
+pub mod mcap;
 pub mod pyfloat;
 pub mod safety;
 pub mod scene;
@@ -27,5 +28,7 @@ mod py_gaze;
 mod py_kinematics;
 #[cfg(feature = "python")]
 mod py_master;
+#[cfg(feature = "python")]
+mod py_mcap;
 #[cfg(feature = "python")]
 mod py_safety;

@@ -24,5 +24,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     crate::py_kinematics::register(m)?;
     crate::py_gaze::register(m)?;
     crate::py_safety::register(m)?;
+    crate::py_mcap::register(m)?;
     Ok(())
 }
