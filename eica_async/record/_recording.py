@@ -64,6 +64,11 @@ class Entry(NamedTuple):
     data: bytes
 
 
+# An entry made from its row by C calls alone (``Entry(*row)`` runs a Python ``__new__``):
+# a recording holds tens of thousands.
+_entry: Callable[[tuple[str, int, int, bytes]], Entry] = functools.partial(tuple.__new__, Entry)
+
+
 class Tap:
     """Subscribes to ``eica/**`` and keeps every message it sees, encoded, in order.
 
@@ -116,7 +121,7 @@ class Tap:
             except CodecError:
                 self.failed += 1
                 continue
-            entries.append(Entry(key, round((now - origin) * 1e9), seq, data))
+            entries.append(_entry((key, round((now - origin) * 1e9), seq, data)))
             kept.append(msg)
             seq += 1
         self.count = seq
@@ -291,11 +296,6 @@ def _collector_paused() -> Iterator[None]:
     finally:
         if was:
             gc.enable()
-
-
-# An entry made from its row by C calls alone (``Entry(*row)`` runs a Python ``__new__``):
-# a recording holds tens of thousands.
-_entry: Callable[[tuple[str, int, int, bytes]], Entry] = functools.partial(tuple.__new__, Entry)
 
 
 def _entries(found: Scan) -> list[Entry]:

@@ -46,14 +46,19 @@ class ReplaySource(Process):
         self._times = [t for t, _, _ in messages]
         self._queue = [(key, msg) for _, key, msg in messages]
         self._next = 0
+        # looked up once: the source steps at the player's rate (460 Hz for the gaze swarm)
+        self._now, self._publish = self.ctx.clock.now, self.ctx.bus.publish
 
     async def step(self) -> None:
         # what is due: up to the first message after now (times never decrease)
         start = self._next
-        end = bisect_right(self._times, round(self.ctx.clock.now() * 1e9), start)
-        publish = self.ctx.bus.publish
+        end = bisect_right(self._times, round(self._now() * 1e9), start)
+        if end == start:
+            return
+        publish, queue = self._publish, self._queue
         for i in range(start, end):
-            publish(*self._queue[i])
+            key, msg = queue[i]
+            publish(key, msg)
         self._next = end
 
     @property
