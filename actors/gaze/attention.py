@@ -43,7 +43,8 @@ from eica_async import Topic
 from eica_async import native as _native
 
 from .errors import GazeInputError, require
-from .gazefocus import GazeFocus, _rows3, gaze_focus
+from .gazefocus import GazeFocus, _rows3
+from .gazefocus import _vec3 as _point3
 from .messages import HeadPose, MarkerFrame, Vec3
 from .perception import GazeMapProcess, GazeMapProcessParams
 from .topics import GAZE_MAP, HUMAN_GAZE, MARKERS
@@ -150,7 +151,11 @@ class GazeInference:
         """The estimated unit line of sight (3,) for the head's `direction` (3 numbers, any
         length) at `now` s; `noise` is Human-Head's noise ratio (1: a clean fit). All NaN
         for a direction that is not finite or of length 0 (the state is left as it was)."""
-        return np.array(self._native.step(now, _vec3(direction, "direction"), noise))
+        return np.array(self.step_floats(now, direction, noise))
+
+    def step_floats(self, now: float, direction: Any, noise: float = 1.0) -> Vec:
+        """`step`'s estimate as 3 plain floats (what messages carry)."""
+        return self._native.step(now, _vec3(direction, "direction"), noise)
 
     def estimate(self, h: Any) -> np.ndarray:
         """The unit line of sight `h` (3,) turned by the current eye offset (times `scale`)."""
@@ -217,41 +222,53 @@ def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
     return best
 
 
-def attended_focus(position: Any, direction: np.ndarray, targets: Any, n_parts: int,
+def attended_focus(position: Any, direction: Any, targets: Any, n_parts: int,
                    pointed: int, params: AttentionParams, focus_params: Any,
                    head: Any = None) -> GazeFocus:
     """The gaze focus along the estimated line of sight; a pointed-at part (index < n_parts)
     within `hand_tolerance` of it wins over the nearest scene point. With `arc_search` and
     the head's line of sight `head`, a focus on nothing becomes the scene point nearest the
     arc from the head to the estimate, if within the focus's tolerance."""
+    point, target, angle = attended_focus_floats(position, direction, targets, n_parts,
+                                                 pointed, params, focus_params, head)
+    return GazeFocus(np.array(point), target, angle)
+
+
+def attended_focus_floats(position: Any, direction: Any, targets: Any, n_parts: int,
+                          pointed: int, params: AttentionParams, focus_params: Any,
+                          head: Any = None) -> tuple[Vec, int, float]:
+    """`attended_focus` as (point, target, angle), the point 3 plain floats: Gaze-Map's
+    step hands it on as it is (the map and the message take floats)."""
     est = (float(direction[0]), float(direction[1]), float(direction[2]))
-    focus = gaze_focus(position, est, targets, focus_params)
-    if focus.target < 0 and params.arc_search and head is not None and len(targets):
-        k, d = _native.arc_focus(_vec3(position, "position"), _vec3(head, "head"), est,
-                                 _rows3(targets), focus_params.angular_tolerance)
+    pos = _point3(position, "position")
+    rows = _rows3(targets)
+    point, target, angle = _native.gaze_focus(
+        pos, est, rows, focus_params.angular_tolerance, focus_params.fallback_distance,
+        focus_params.min_depth)
+    if target < 0 and params.arc_search and head is not None and rows:
+        k, d = _native.arc_focus(pos, _vec3(head, "head"), est, rows,
+                                 focus_params.angular_tolerance)
         if k >= 0:
-            focus = GazeFocus(np.asarray(targets[k], dtype=np.float64), k, d)
-    if pointed < 0 or pointed >= n_parts or focus.target == pointed:
-        return _snapped(focus, targets) if params.snap else focus
-    px, py, pz = (float(v) for v in np.asarray(position, dtype=np.float64).tolist())
-    x, y, z = targets[pointed]
+            point, target, angle = rows[k], k, d
+    if pointed < 0 or pointed >= n_parts or target == pointed:
+        return _snapped(point, target, angle, rows) if params.snap else (point, target, angle)
+    px, py, pz = pos
+    x, y, z = rows[pointed]
     rx, ry, rz = x - px, y - py, z - pz
     r = math.sqrt(rx * rx + ry * ry + rz * rz)
     depth = rx * est[0] + ry * est[1] + rz * est[2]
     if r == 0.0 or depth <= 0.0:
-        return focus
+        return point, target, angle
     ang = math.acos(min(1.0, depth / r))
     if ang > params.hand_tolerance:
-        return _snapped(focus, targets) if params.snap else focus
-    return GazeFocus(np.array([x, y, z]), pointed, ang)
+        return _snapped(point, target, angle, rows) if params.snap else (point, target, angle)
+    return (x, y, z), pointed, ang
 
 
-def _snapped(focus: GazeFocus, targets: Any) -> GazeFocus:
-    """`focus` moved onto the scene point it is on (unchanged when on none)."""
-    if focus.target < 0:
-        return focus
-    return GazeFocus(np.asarray(targets[focus.target], dtype=np.float64), focus.target,
-                     focus.angle)
+def _snapped(point: Vec, target: int, angle: float, rows: list[Vec]
+             ) -> tuple[Vec, int, float]:
+    """The focus moved onto the scene point it is on (unchanged when on none)."""
+    return (point, target, angle) if target < 0 else (rows[target], target, angle)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -280,7 +297,7 @@ class AttentionMapProcess(GazeMapProcess):
         p: AttentionMapParams = self.params
         noise = self._noise.value
         ratio = noise.values.get("ratio", 1.0) if noise is not None else 1.0
-        est = self.inference.step(now, human.direction, ratio)
+        est = self.inference.step_floats(now, human.direction, ratio)
         pointed = -1
         if p.attention.enabled:
             frames = self._tips.drain() if self._tips is not None else []
@@ -289,10 +306,9 @@ class AttentionMapProcess(GazeMapProcess):
         if pointed >= 0:
             (x, y, z), (hx, hy, hz) = parts[pointed], human.position
             self.inference.evidence(now, human.direction, _unit3(x - hx, y - hy, z - hz))
-        x, y, z = est.tolist()
+        x, y, z = est
         if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
-            self.ctx.bus.publish(self._gaze_key,
-                                 HeadPose(self.now, human.position, (x, y, z), True))
+            self.ctx.bus.publish(self._gaze_key, HeadPose(self.now, human.position, est, True))
         return attended_focus(human.position, est, targets, len(parts), pointed,
                               p.attention, p.focus, human.direction)
 

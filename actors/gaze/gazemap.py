@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from actors.gaze._arrays import FloatArray, IntArray, as_float
+from actors.gaze._arrays import FloatArray, IntArray, as_float, is_float3
 from actors.gaze.errors import GazeInputError, require
 from eica_async import native as _native
 
@@ -165,6 +165,12 @@ class GazeMap:
 
     def _point(self, focus: Any) -> tuple[float, float, float] | None:
         if focus is None:
+            return None
+        if is_float3(focus):  # as messages and the gaze focus carry it
+            x, y, z = focus
+            if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+                return focus  # type: ignore[no-any-return]
+            self.rejected_inputs += 1
             return None
         try:
             arr = focus if isinstance(focus, np.ndarray) else as_float(focus, (3,), "focus")

@@ -335,9 +335,11 @@ class GazeMapProcess(Process):
         # [choice] looks at the robot are eye contact, not attention to a place: they do not
         # enter the map (else Look-At-Human's "all modes weak" would never hold).
         at_robot = robot is not None and focus.target == robot_index
-        self.map.step(None if at_robot else focus.point, now)
+        x, y, z = focus.point.tolist()
+        point = (x, y, z)  # the map and the message take plain floats
+        self.map.step(None if at_robot else point, now)
         self._at_robot_steps = self._at_robot_steps + 1 if at_robot else 0
-        self.ctx.bus.publish(self._key, self._state(focus.point, at_robot, focus.target))
+        self.ctx.bus.publish(self._key, self._state(point, at_robot, focus.target))
 
     def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
               targets: Any) -> GazeFocus:
@@ -354,9 +356,8 @@ class GazeMapProcess(Process):
         except (TypeError, ValueError) as exc:
             raise GazeInputError(f"{self.name}: {exc}") from None
 
-    def _state(self, point: np.ndarray | None, at_robot: bool, target: int) -> GazeMapState:
+    def _state(self, f: Vec3 | None, at_robot: bool, target: int) -> GazeMapState:
         c = self.map.components()
-        f = None if point is None else tuple(point.tolist())
         label = "robot" if at_robot else ("none" if target < 0 else "scene")
         recent_id = self.map.most_recent_id()
         if self._at_robot_steps >= self.params.map.nu:

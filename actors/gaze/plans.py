@@ -79,11 +79,13 @@ class _GazePlan(MotorPlan):
         self._human = self.slot(HUMAN_HEAD)
         self._map = self.slot(GAZE_MAP)
         self._last: float | None = None
+        self._decay: float = self.params.decay_per_s
 
     async def step(self) -> None:
         now = self.now
-        if self._last is not None and self.params.decay_per_s:
-            fade = max(0.0, 1.0 - self.params.decay_per_s * (now - self._last))
+        last = self._last
+        if last is not None and self._decay:
+            fade = max(0.0, 1.0 - self._decay * (now - last))
             self.set_own_intentionality(self.intentionality * fade)
         self._last = now
         target = self.machine.step(now, self.plan_inputs(self._human.value, self._map.value))
@@ -100,8 +102,15 @@ class LookAroundPlan(_GazePlan):
     Params: ClassVar[type[Any]] = LookAroundPlanParams
     machine_cls = LookAround
 
+    _inputs: tuple[GazeMapState | None, PlanInputs] = (None, PlanInputs())
+
     def plan_inputs(self, human: HeadPose | None, gmap: GazeMapState | None) -> PlanInputs:
-        return PlanInputs() if gmap is None else PlanInputs(places=places_by_weight(gmap))
+        seen, inputs = self._inputs
+        if gmap is seen:  # the map runs slower than the plan: the same message, same order
+            return inputs
+        inputs = PlanInputs() if gmap is None else PlanInputs(places=places_by_weight(gmap))
+        self._inputs = (gmap, inputs)
+        return inputs
 
 
 class FollowFacePlan(_GazePlan):

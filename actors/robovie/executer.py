@@ -125,11 +125,12 @@ class RobovieExecuter(Executer):
     def _command(self, now: float, cmd: ChannelCommand) -> None:
         c = cmd.command
         if self._is_gaze(cmd.channel, c):
-            # handed over by joint index: the inverse kinematics of finite numbers gives
-            # finite floats, so the governor's per-value checks (name, type, finiteness)
-            # cannot fail and are skipped
-            angles = self._gaze_angles(c)
-            if angles is None or not self.governor.command_joints(now, self._neck, angles):
+            # what is in `latest` passed `check` (finite numbers), and the inverse kinematics
+            # of finite numbers gives finite floats: handed over by joint index, the
+            # governor's per-value checks (name, type, finiteness) cannot fail and are skipped
+            angles = self.kin.neck_angles_for_point(float(c["x"]), float(c["y"]),
+                                                    float(c["z"]))
+            if not self.governor.command_joints(now, self._neck, angles):
                 self.rejected += 1
             return
         if not self.governor.command(now, dict(c)):  # joint angles

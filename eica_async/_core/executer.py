@@ -114,12 +114,18 @@ class Executer(Actor):
             return "not a mapping"
         bounds = self.limits(channel)
         wide = self.max_abs_value
+        isfinite = math.isfinite
         for dof, value in command.items():
-            if isinstance(value, bool) or not isinstance(value, int | float):
+            # a float (what commands carry) needs no second type test
+            if type(value) is not float and (isinstance(value, bool)
+                                             or not isinstance(value, int | float)):
                 return f"{dof} is not a number"
-            if not math.isfinite(value):
+            if not isfinite(value):
                 return f"{dof} is {value}"
-            lo, hi = bounds.get(dof, (-wide, wide))
+            if bounds:
+                lo, hi = bounds.get(dof, (-wide, wide))
+            else:
+                lo, hi = -wide, wide
             if not lo <= value <= hi:
                 return f"{dof} = {value:g} is outside [{lo:g}, {hi:g}]"
         return None

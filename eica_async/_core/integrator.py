@@ -40,18 +40,18 @@ class Outcome:
 
 def integrate(actions: Iterable[Action], spec: ChannelSpec, threshold: float,
               now: float) -> Outcome:
-    live, entries = [], []
-    for a in sorted(actions, key=_SOURCE):
-        expired = a.stamp + a.ttl < now
-        muted = not expired and a.intentionality < threshold
-        if not (expired or muted):
-            live.append(a)
-        entries.append((a, muted, expired))
+    ordered = sorted(actions, key=_SOURCE)
+    # expired: past its ttl; muted: alive but under the threshold (NaN is neither)
+    flags = [(a.stamp + a.ttl < now, a.intentionality < threshold) for a in ordered]
+    live = [a for a, (expired, low) in zip(ordered, flags, strict=True)
+            if not (expired or low)]
     best = _best(live) if spec.mode == "select" else None
     weights = _weights(live, spec.mode, best)
     # Actions are immutable messages: the trace shares their command mappings.
-    trace = tuple(TraceEntry(a.source, a.intentionality, weights.get(a.source, 0.0),
-                             a.command, muted, expired) for a, muted, expired in entries)
+    get = weights.get
+    trace = tuple([TraceEntry(a.source, a.intentionality, get(a.source, 0.0), a.command,
+                              low and not expired, expired)
+                   for a, (expired, low) in zip(ordered, flags, strict=True)])
     if not live:
         return Outcome(None, "", trace)
     if best is not None:
@@ -126,34 +126,38 @@ class ActionIntegrator(Actor):
     async def on_start(self) -> None:
         self.params: IntegratorParams
         self._actions = self.stream(ACTIONS, maxsize=4096, overflow=Overflow.DROP_OLDEST)
-        self._latest: dict[tuple[str, str], Action] = {}
+        #: channel -> source -> its latest action (in force until it expires)
+        self._latest: dict[str, dict[str, Action]] = {n: {} for n in self.params.channels}
+        bus = self.ctx.bus
+        #: per configured channel, in the config's order: what a cycle needs of it
+        self._lanes = [(n, spec, self._latest[n], bus.key(Category.COMMAND, n),
+                        bus.key(Category.TRACE, n))
+                       for n, spec in self.params.channels.items()]
         self.rejected = 0
 
     async def step(self) -> None:
+        latest = self._latest
         for a in self._actions.drain():
-            if a.channel not in self.params.channels or not _finite(a):
+            bids = latest.get(a.channel)
+            if bids is None or not _finite(a):
                 self.rejected += 1
                 continue
-            self._latest[(a.channel, a.source)] = a
+            bids[a.source] = a
         now = self.now
-        for channel, spec in self.params.channels.items():
-            bids = [a for (ch, _), a in self._latest.items() if ch == channel]
+        threshold = self.params.threshold
+        publish = self.ctx.bus.publish
+        for channel, spec, bids, command_key, trace_key in self._lanes:
             if not bids:
                 continue
-            out = integrate(bids, spec, self.params.threshold, now)
+            out = integrate(bids.values(), spec, threshold, now)
             if out.command is not None:
                 sources = (out.winner,) if out.winner else tuple(
                     e.source for e in out.entries if e.weight > 0)
-                self.ctx.bus.publish(self.ctx.bus.key(Category.COMMAND, channel),
-                                     ChannelCommand(channel, out.command, now, sources))
-            self.ctx.bus.publish(self.ctx.bus.key(Category.TRACE, channel), IntegratorTrace(
-                channel, spec.mode, now, out.entries, out.command or {}, out.winner))
-            self._forget_expired(channel, now)
-
-    def _forget_expired(self, channel: str, now: float) -> None:
-        stale = [k for k, a in self._latest.items() if k[0] == channel and a.stamp + a.ttl < now]
-        for k in stale:
-            del self._latest[k]
+                publish(command_key, ChannelCommand(channel, out.command, now, sources))
+            publish(trace_key, IntegratorTrace(channel, spec.mode, now, out.entries,
+                                               out.command or {}, out.winner))
+            for source in [s for s, a in bids.items() if a.stamp + a.ttl < now]:
+                del bids[source]
 
 
 def _finite(a: Action) -> bool:

@@ -103,29 +103,33 @@ fn frame_rows(
         if a.ncols() != 3 || a.nrows() < rows {
             return None;
         }
-        Some(
-            a.rows()
-                .into_iter()
-                .take(rows)
-                .flat_map(|r| r.into_iter().map(|&c| c.into()))
-                .collect(),
-        )
+        // sized once: a frame's rows are copied without the vector growing
+        let mut out = Vec::with_capacity(3 * rows);
+        for r in a.rows().into_iter().take(rows) {
+            out.extend(r.iter().map(|&c| c.into()));
+        }
+        Some(out)
     }
-    let (got, shape) = match coords {
-        Coords::F32(a) => (take(&a.to_owned_array().view(), rows), a.shape().to_vec()),
-        Coords::F64(a) => (take(&a.to_owned_array().view(), rows), a.shape().to_vec()),
+    let (got, nrows) = match coords {
+        Coords::F32(a) => (take(&a.to_owned_array().view(), rows), a.shape()[0]),
+        Coords::F64(a) => (take(&a.to_owned_array().view(), rows), a.shape()[0]),
     };
     let v = valid.to_owned_array();
     match got {
-        Some(pos) if v.len() == shape[0] => Ok((pos, v.iter().take(rows).copied().collect())),
+        Some(pos) if v.len() == nrows => Ok((pos, v.iter().take(rows).copied().collect())),
         Some(_) => Err(PyValueError::new_err(format!(
-            "frames[{k}].valid: expected shape ({},), got {:?}",
-            shape[0],
+            "frames[{k}].valid: expected shape ({nrows},), got {:?}",
             v.shape()
         ))),
-        None => Err(PyValueError::new_err(format!(
-            "frames[{k}].positions: expected shape (M >= {rows}, 3), got {shape:?}"
-        ))),
+        None => {
+            let shape = match coords {
+                Coords::F32(a) => a.shape().to_vec(),
+                Coords::F64(a) => a.shape().to_vec(),
+            };
+            Err(PyValueError::new_err(format!(
+                "frames[{k}].positions: expected shape (M >= {rows}, 3), got {shape:?}"
+            )))
+        }
     }
 }
 
@@ -621,21 +625,27 @@ impl PyGazeInference {
 }
 
 /// One marker of a frame: row `i` of its `positions` (M, 3) float32/float64, m, and
-/// `valid[i]`; a ValueError naming the frame (`what`) when the arrays are too short or
-/// misshapen.
+/// `valid[i]`; a ValueError naming the frame (`frames[k]`, or `frame` for None) when the
+/// arrays are too short or misshapen (the name is formatted only then: this runs for every
+/// marker read of a step).
 fn marker(
     positions: &Coords<'_>,
     valid: &Bound<'_, PyArray1<bool>>,
     i: usize,
-    what: &str,
+    k: Option<usize>,
 ) -> PyResult<Option<[f64; 3]>> {
+    let what = || match k {
+        Some(k) => format!("frames[{k}]"),
+        None => "frame".to_owned(),
+    };
     let shape = match positions {
-        Coords::F32(a) => a.shape().to_vec(),
-        Coords::F64(a) => a.shape().to_vec(),
+        Coords::F32(a) => a.shape(),
+        Coords::F64(a) => a.shape(),
     };
     if shape.len() != 2 || shape[1] != 3 || shape[0] <= i {
         return Err(PyValueError::new_err(format!(
-            "{what}.positions: expected shape (M > {i}, 3), got {shape:?}"
+            "{}.positions: expected shape (M > {i}, 3), got {shape:?}",
+            what()
         )));
     }
     match valid.get_owned([i]) {
@@ -643,7 +653,8 @@ fn marker(
         Some(false) => return Ok(None),
         None => {
             return Err(PyValueError::new_err(format!(
-                "{what}.valid: expected shape ({},), got {:?}",
+                "{}.valid: expected shape ({},), got {:?}",
+                what(),
                 shape[0],
                 valid.shape()
             )))
@@ -656,7 +667,8 @@ fn marker(
     match (row(0), row(1), row(2)) {
         (Some(x), Some(y), Some(z)) => Ok(Some([x, y, z])),
         _ => Err(PyValueError::new_err(format!(
-            "{what}.positions: row {i} unreadable"
+            "{}.positions: row {i} unreadable",
+            what()
         ))),
     }
 }
@@ -681,9 +693,8 @@ fn index_tips(frames: &Bound<'_, PyAny>, left: usize, right: usize) -> PyResult<
         let valid = valid.cast::<PyArray1<bool>>().map_err(|_| {
             PyValueError::new_err(format!("frames[{k}].valid: expected a bool array (M,)"))
         })?;
-        let what = format!("frames[{k}]");
         for (slot, i) in [left, right].into_iter().enumerate() {
-            if let Some(row) = marker(&positions, valid, i, &what)? {
+            if let Some(row) = marker(&positions, valid, i, Some(k))? {
                 sums.add(slot, row);
             }
         }
@@ -742,7 +753,7 @@ impl PyScenePoints {
     ) -> PyResult<Vec<Vec3>> {
         let mut rows = Vec::with_capacity(self.count);
         for i in self.first..self.first + self.count {
-            let row = marker(&positions, valid, i, "frame")?;
+            let row = marker(&positions, valid, i, None)?;
             rows.push(match row {
                 Some(p) => (p, true),
                 None => ([f64::NAN; 3], false),
