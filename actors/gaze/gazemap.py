@@ -191,6 +191,16 @@ class GazeMap:
         """All components as arrays (copies)."""
         return GazeComponents(*self._core.components())
 
+    def snapshot(self) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray,
+                                int, int, float]:
+        """What Gaze-Map publishes each step, in one call: (ids, w, mu, sigma, w_r) as
+        `components`, then `strongest_id`, `most_recent_id` and `max_weight`."""
+        core = self._core
+        ids, w, mu, sigma, w_r, _ = core.components()
+        strongest, recent = core.strongest(), core.most_recent()
+        return (ids, w, mu, sigma, w_r, -1 if strongest is None else strongest[0],
+                -1 if recent is None else recent[0], core.max_weight())
+
     def strongest(self) -> Component | None:
         """The component of greatest spatial weight (argmax w), None when the map is empty."""
         return _component(self._core.strongest())

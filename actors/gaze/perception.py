@@ -357,17 +357,15 @@ class GazeMapProcess(Process):
             raise GazeInputError(f"{self.name}: {exc}") from None
 
     def _state(self, f: Vec3 | None, at_robot: bool, target: int) -> GazeMapState:
-        c = self.map.components()
+        ids, w, mu, sigma, w_r, strongest, recent_id, max_weight = self.map.snapshot()
         label = "robot" if at_robot else ("none" if target < 0 else "scene")
-        recent_id = self.map.most_recent_id()
         if self._at_robot_steps >= self.params.map.nu:
             # [choice] a fixation on the robot makes the robot the most recent place (the
             # paper's map would hold it as a component): Mutual-Attention then stops
             # following an object the human is no longer attending to
             recent_id = ROBOT_PLACE
-        strongest = self.map.strongest_id()
-        return GazeMapState(self.now, c.ids, c.mu, c.sigma, c.w, c.w_r, strongest,
-                            recent_id, self.map.max_weight(), f, label)  # type: ignore[arg-type]
+        return GazeMapState(self.now, ids, mu, sigma, w, w_r, strongest, recent_id,
+                            max_weight, f, label)  # type: ignore[arg-type]
 
 
 SPEECH_INPUTS = ("scenario", "sound", "annotation")

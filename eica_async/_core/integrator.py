@@ -14,7 +14,7 @@ import dataclasses
 import math
 import operator
 from collections.abc import Iterable
-from typing import Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 from .actor import Actor, InputPort, Kind
 from .bus import Overflow
@@ -31,8 +31,10 @@ class IntegratorParams:
     channels: dict[str, ChannelSpec] = dataclasses.field(default_factory=dict)
 
 
-@dataclasses.dataclass(frozen=True, slots=True)
-class Outcome:
+class Outcome(NamedTuple):
+    """One channel's cycle: the command (None: no live bid), the selected plan ("" when
+    blended or none) and the trace of every bid. A named tuple: one is made per cycle."""
+
     command: Command | None
     winner: str
     entries: tuple[TraceEntry, ...]

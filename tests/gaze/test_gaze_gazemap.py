@@ -163,3 +163,18 @@ def test_non_finite_focus_is_counted_and_ends_the_run() -> None:
     assert gm.step(np.array([np.nan, 0.0, 0.0]), 0.0) is GazeEvent.NONE
     assert gm.step([1.0, 2.0], 0.0) is GazeEvent.NONE
     assert gm.rejected_inputs == 2
+
+
+def test_the_snapshot_is_the_queries_it_stands_for() -> None:
+    gm = GazeMap()
+    empty = gm.snapshot()
+    assert empty[0].size == 0 and empty[5:] == (-1, -1, 0.0)
+    for i in range(60):  # two places, the second looked at last
+        gm.step([1.0, 0.0, 0.5] if i < 30 else [0.0, 1.0, 0.5], 0.05 * i)
+    ids, w, mu, sigma, w_r, strongest, recent, max_weight = gm.snapshot()
+    c = gm.components()
+    for got, want in ((ids, c.ids), (w, c.w), (mu, c.mu), (sigma, c.sigma), (w_r, c.w_r)):
+        np.testing.assert_array_equal(got, want)
+    assert len(ids) == 2
+    assert (strongest, recent, max_weight) == (gm.strongest_id(), gm.most_recent_id(),
+                                               gm.max_weight())
