@@ -127,11 +127,20 @@ class FollowObjectPlan(_GazePlan):
     Params: ClassVar[type[Any]] = FollowObjectPlanParams
     machine_cls = FollowObject
 
+    _inputs: tuple[GazeMapState | None, PlanInputs] = (None, PlanInputs())
+
     def plan_inputs(self, human: HeadPose | None, gmap: GazeMapState | None) -> PlanInputs:
+        seen, inputs = self._inputs
+        if gmap is seen:  # as lookAround's: the same message gives the same inputs
+            return inputs
         if gmap is None or gmap.strongest < 0:
-            return PlanInputs()
-        return PlanInputs(strongest_id=gmap.strongest,
-                          strongest_mu=gmap.means[_first_index(gmap.ids, gmap.strongest)].tolist())
+            inputs = PlanInputs()
+        else:
+            inputs = PlanInputs(
+                strongest_id=gmap.strongest,
+                strongest_mu=gmap.means[_first_index(gmap.ids, gmap.strongest)].tolist())
+        self._inputs = (gmap, inputs)
+        return inputs
 
 
 class FollowGazePlan(_GazePlan):
