@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from actors.gaze._arrays import FloatArray, IntArray, as_float
+from actors.gaze._arrays import FloatArray, IntArray, as_float, is_float3
 from actors.gaze.errors import GazeInputError, require
 from eica_async import native as _native
 
@@ -166,6 +166,12 @@ class GazeMap:
     def _point(self, focus: Any) -> tuple[float, float, float] | None:
         if focus is None:
             return None
+        if is_float3(focus):  # as messages and the gaze focus carry it
+            x, y, z = focus
+            if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
+                return focus  # type: ignore[no-any-return]
+            self.rejected_inputs += 1
+            return None
         try:
             arr = focus if isinstance(focus, np.ndarray) else as_float(focus, (3,), "focus")
             if arr.shape != (3,):
@@ -184,6 +190,16 @@ class GazeMap:
     def components(self) -> GazeComponents:
         """All components as arrays (copies)."""
         return GazeComponents(*self._core.components())
+
+    def snapshot(self) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray,
+                                int, int, float]:
+        """What Gaze-Map publishes each step, in one call: (ids, w, mu, sigma, w_r) as
+        `components`, then `strongest_id`, `most_recent_id` and `max_weight`."""
+        core = self._core
+        ids, w, mu, sigma, w_r, _ = core.components()
+        strongest, recent = core.strongest(), core.most_recent()
+        return (ids, w, mu, sigma, w_r, -1 if strongest is None else strongest[0],
+                -1 if recent is None else recent[0], core.max_weight())
 
     def strongest(self) -> Component | None:
         """The component of greatest spatial weight (argmax w), None when the map is empty."""
