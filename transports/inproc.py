@@ -87,14 +87,14 @@ class InProcTransport(Transport):
         self._closed = False
 
     def publish(self, key: str, msg: Message, qos: QoS = QoS.DEFAULT) -> None:
-        if self._closed:
-            raise ClosedError("transport closed")
-        stats = self.stats
-        stats.published += 1
         route = self._routes.get(key)
-        if route is None:
+        if route is None:  # closing clears the routes, so a closed transport comes here
+            if self._closed:
+                raise ClosedError("transport closed")
             route = self._routes[key] = tuple(
                 s.handler for s in self._subs if intersects(s.keyexpr, key))
+        stats = self.stats
+        stats.published += 1
         if not route:
             return
         if self.roundtrip:

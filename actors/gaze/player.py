@@ -18,6 +18,7 @@ Two inputs depend on what the scenario holds (an imported recording says which):
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import functools
 import math
@@ -91,39 +92,45 @@ class ScenarioPlayer(Process):
         self._note_next = 0.0
         self._layout_next = 0.0
         self.frames = len(s.positions)
-        self._markers_key = self._keys["markers"]
+        self._send_markers = self.ctx.bus.publisher(self._keys["markers"])
         self._rate, self._positions, self._valid = s.rate_hz, s.positions, s.valid
         self._last_tick = -math.inf
+        # the confirming intervals' starts and ends, each sorted: at a time, confirming is
+        # more starts than ends at or before it (``interval_mask``, looked up per sample)
+        self._confirm_starts = sorted(s.confirming[:, 0].tolist())
+        self._confirm_ends = sorted(s.confirming[:, 1].tolist())
 
     async def step(self) -> None:
         # One frame per tick served, stamped with the tick's own time: a late loop's skipped
         # ticks are published here too, so none is lost (decision 0217). In virtual time
         # the one tick is ``now``.
-        s, publish = self.scenario, self.ctx.bus.publish
         due = self.ctx.due_ticks() or [self.ctx.clock.now()]
-        rate, positions, valid, key = self._rate, self._positions, self._valid, self._markers_key
+        rate, positions, valid, send = self._rate, self._positions, self._valid, self._send_markers
         for now in due:
             if now <= self._last_tick:  # served already (a step off the grid repeats it)
                 continue
             i = math.floor(now * rate + 1e-9)
             if i >= self.frames:
                 return
-            publish(key, MarkerFrame(now, positions[i], valid[i]))
+            send(MarkerFrame(now, positions[i], valid[i]))
             self._last_tick = now
         if self._track is not None:
             self._publish_track(now)
         if now < self._sound_next and now < self._note_next and now < self._layout_next:
             return
         p: PlayerParams = self.params
+        publish = self.ctx.bus.publish
         if now >= self._sound_next:
             self._publish_sound(now, p.sound_block_s)
         if now >= self._note_next:
             self._note_next += p.annotation_period_s
-            confirming = bool(s.confirming_at(np.array([now]))[0])
+            confirming = (bisect.bisect_right(self._confirm_starts, now)
+                          > bisect.bisect_right(self._confirm_ends, now))
             publish(self._keys["confirming"], Annotation(now, confirming))
         if now >= self._layout_next:
             self._layout_next += p.layout_period_s
-            publish(self._keys["head_layout"], ArraySample(now, s.scene.head_layout))
+            publish(self._keys["head_layout"],
+                    ArraySample(now, self.scenario.scene.head_layout))
 
     def _publish_track(self, now: float) -> None:
         track, k = self._track, self._track_next

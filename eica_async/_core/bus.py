@@ -9,6 +9,7 @@ message matters (actions into the integrator, reflexes into the executer) a
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections import deque
 from collections.abc import Callable
 from enum import Enum
@@ -36,13 +37,18 @@ class StreamStats:
 class Stream(Generic[M]):
     """A bounded queue of messages of one type; overflow is counted, never silent."""
 
+    __slots__ = ("_keep_queued", "_queue", "maxsize", "msg_type", "on_push", "overflow",
+                 "stats", "subscription")
+
     def __init__(self, msg_type: type[M], maxsize: int,
                  overflow: Overflow = Overflow.DROP_OLDEST,
                  on_push: Callable[[], None] | None = None) -> None:
         if maxsize < 1:
             raise ValueError("maxsize must be at least 1")
         self.msg_type, self.maxsize, self.overflow = msg_type, maxsize, overflow
-        self._queue: deque[M] = deque()
+        self._keep_queued = overflow is Overflow.DROP_NEWEST
+        # DROP_OLDEST: a full deque with a maxlen lets its oldest go as the newest comes
+        self._queue: deque[M] = deque(maxlen=None if self._keep_queued else maxsize)
         self.stats = StreamStats()
         self.on_push = on_push
         self.subscription: Subscription | None = None
@@ -56,9 +62,8 @@ class Stream(Generic[M]):
         queue = self._queue
         if len(queue) >= self.maxsize:
             stats.dropped += 1
-            if self.overflow is Overflow.DROP_NEWEST:
+            if self._keep_queued:
                 return
-            queue.popleft()
         queue.append(msg)
         if self.on_push is not None:
             self.on_push()
@@ -115,6 +120,11 @@ class Bus:
         if qos is None:
             qos = self._qos[key_str] = qos_of(key_str)
         self.transport.publish(key_str, msg, qos)
+
+    def publisher(self, key_str: str) -> Callable[[Message], None]:
+        """``publish`` on one key, for an actor that publishes there every tick: the key's
+        QoS is found once, and each call goes straight to the transport."""
+        return functools.partial(self.transport.publish, key_str, qos=qos_of(key_str))
 
     def stream(self, keyexpr: str, msg_type: type[M], maxsize: int = 256,
                overflow: Overflow = Overflow.DROP_OLDEST,

@@ -4,6 +4,7 @@ slack), or ticks a late loop skipped, lose no frame and repeat none."""
 
 from __future__ import annotations
 
+import dataclasses
 import random
 from typing import Any, cast
 
@@ -11,9 +12,10 @@ import anyio
 import numpy as np
 import pytest
 
-from actors.gaze.messages import MarkerFrame
+from actors.gaze.messages import Annotation, MarkerFrame
 from actors.gaze.player import PlayerParams, ScenarioPlayer
 from actors.scenario import Scenario, generate, load_config
+from actors.scenario.model import intervals_array
 from eica_async._core.actor import ActorContext
 from eica_async._core.attention import Ticking, slot_floor, slot_of
 from eica_async._core.clock import VirtualClock
@@ -33,6 +35,9 @@ class _Bus:
 
     def publish(self, key: str, msg: Any) -> None:
         self.sent.append((key, msg))
+
+    def publisher(self, key: str) -> Any:
+        return lambda msg: self.publish(key, msg)
 
 
 def _player(scenario: Scenario, ticking: Ticking | None) -> tuple[ScenarioPlayer, _Bus,
@@ -101,3 +106,30 @@ def test_one_tick_is_the_frame_at_its_time_as_before(scenario: Scenario) -> None
     clock2._now = 0.25
     _step(alone)
     assert [f.stamp for f in _frames(bus2)] == [0.25]
+
+
+def test_the_confirming_note_is_the_scenarios_annotation(scenario: Scenario) -> None:
+    # overlapping and touching intervals, edges on tick times: each note must be what
+    # ``Scenario.confirming_at`` (``interval_mask``) says at its stamp
+    p = 1.0 / scenario.rate_hz
+    edges = [(3 * p, 40 * p), (20 * p, 60 * p), (60 * p, 61 * p), (100 * p, 100 * p),
+             (150 * p, 400 * p), (200 * p, 210 * p)]
+    scene = dataclasses.replace(scenario, confirming=intervals_array(edges))
+    ticking = Ticking(p, 1.0, 0.0005, 60.0)
+    ticking.anchor, ticking.k, ticking.next_deadline = 0.0, 0, 0.0
+    bus, clock = _Bus(), VirtualClock()
+    ctx = ActorContext("scenario", "n", "main", clock, cast(Any, bus), cast(Any, None),
+                       lambda: None)
+    ctx.due_ticks = ticking.due
+    player = ScenarioPlayer(ctx, PlayerParams(scenario=scene, annotation_period_s=p / 2))
+    anyio.run(player.on_start)
+    for _ in range(420):
+        d = ticking.next_deadline
+        clock._now = ticking.last_tick = d
+        _step(player)
+        ticking.after_step(d, d)
+    notes = [m for _k, m in bus.sent if isinstance(m, Annotation)]
+    assert len(notes) == 420
+    got = [n.confirming for n in notes]
+    assert got == scene.confirming_at(np.array([n.stamp for n in notes])).tolist()
+    assert 0 < sum(got) < len(got)
