@@ -71,9 +71,9 @@ class Node:
         self.supervisor = Supervisor(config.supervision, clock, self._escalate)
         self.scheduler: Scheduler
         if isinstance(clock, VirtualClock):
-            self.scheduler = VirtualScheduler(clock, self.supervisor.step)
+            self.scheduler = VirtualScheduler(clock, self.supervisor.failed)
         else:
-            self.scheduler = RealScheduler(clock, self.supervisor.step,
+            self.scheduler = RealScheduler(clock, self.supervisor.failed,
                                            config.scheduling.timer_slack_s)
         self.rejected_control = 0
         #: creates for a name already running with the same spec (a re-announcement)

@@ -35,18 +35,37 @@ from .clock import Clock, VirtualClock
 if TYPE_CHECKING:
     from .supervision import Handle
 
+#: one actor's step (``wrap_step`` wraps it: benchmarks time actors with it); its errors go
+#: to the node's supervisor
 StepFn = Callable[["Handle"], Awaitable[None]]
+FailureFn = Callable[["Handle", Exception], Awaitable[None]]
 _WAKE = -1
 _YIELD_EVERY = 2048
 
 
+def actor_step(h: Handle) -> Awaitable[None]:
+    """The actor's own step: its coroutine, awaited by the driver itself (no frame between)."""
+    return h.actor.step()
+
+
 class Scheduler(ABC):
-    def __init__(self, clock: Clock, step: StepFn) -> None:
-        self.clock, self._step = clock, step
+    def __init__(self, clock: Clock, failed: FailureFn) -> None:
+        self.clock, self._failed = clock, failed
+        self._step: StepFn = actor_step
 
     def wrap_step(self, wrapper: Callable[[StepFn], StepFn]) -> None:
         """Wrap the step function, before the node runs (benchmarks time actors with it)."""
         self._step = wrapper(self._step)
+
+    async def _supervised(self, h: Handle) -> None:
+        """One step; an error goes to the supervisor (restart, or escalation raised here)."""
+        actor = h.actor
+        try:
+            await self._step(h)
+        except Exception as exc:
+            await self._failed(h, exc)
+        else:
+            actor.ticks += 1
 
     @abstractmethod
     def reschedule(self, h: Handle) -> None:
@@ -64,7 +83,7 @@ class Scheduler(ABC):
         t = h.ticking
         generation = t.generation
         t.last_tick = deadline
-        await self._step(h)
+        await self._supervised(h)
         if t.generation == generation:  # a change during the step already rescheduled
             if slack:  # late only past a slot that has gone by; this slot's ticks are due
                 t.after_step(deadline, slot_floor(self.clock.now(), slack),
@@ -76,8 +95,8 @@ class Scheduler(ABC):
 
 
 class VirtualScheduler(Scheduler):
-    def __init__(self, clock: VirtualClock, step: StepFn) -> None:
-        super().__init__(clock, step)
+    def __init__(self, clock: VirtualClock, failed: FailureFn) -> None:
+        super().__init__(clock, failed)
         self.vclock = clock
         self._heap: list[tuple[float, int, int, Handle]] = []
         self._seq = 0
@@ -120,20 +139,25 @@ class VirtualScheduler(Scheduler):
                 push(heap, (when, 0, gen, h))
                 break
             clock._now = when
-            if gen == _WAKE:
-                if h.wake_pending:
-                    h.wake_pending = False
+            periodic = gen != _WAKE
+            if periodic or h.wake_pending:  # a periodic step serves a pending wake too
+                h.wake_pending = False
+                if periodic:
+                    t.last_tick = when
+                # the supervised step, inline: one coroutine frame per step, the actor's own
+                actor = h.actor
+                try:
                     await step(h)
-            else:
-                h.wake_pending = False  # a periodic step serves a pending wake too
-                t.last_tick = when
-                await step(h)
-                if t.generation == gen:  # else a change during the step rescheduled it
+                except Exception as exc:
+                    await self._failed(h, exc)
+                else:
+                    actor.ticks += 1
+                if periodic and t.generation == gen:  # else a change in the step rescheduled
                     t.after_step(when, clock._now)
                     if t.period_s is not None:
                         self._seq += 1
                         push(heap, (t.next_deadline, self._seq, gen, h))
-                else:
+                elif periodic:
                     t.ticks += 1
             self.steps += 1
             if not self.steps & (_YIELD_EVERY - 1):
@@ -143,8 +167,8 @@ class VirtualScheduler(Scheduler):
 
 
 class RealScheduler(Scheduler):
-    def __init__(self, clock: Clock, step: StepFn, slack: float = 0.0) -> None:
-        super().__init__(clock, step)
+    def __init__(self, clock: Clock, failed: FailureFn, slack: float = 0.0) -> None:
+        super().__init__(clock, failed)
         #: timer slack (s): timed wake-ups are rounded up onto this grid (0: exact)
         self.slack = slack
         #: slot index -> the waits it ends, one per actor (a poked wait's next replaces it,
@@ -180,7 +204,7 @@ class RealScheduler(Scheduler):
             h.poked = False
             if h.wake_pending:
                 h.wake_pending = False
-                await self._step(h)
+                await self._supervised(h)
                 continue
             period = h.ticking.period()
             if period is None:

@@ -67,16 +67,9 @@ class Supervisor:
                  on_escalate: Callable[[Handle, BaseException], None]) -> None:
         self.policy, self.clock, self._on_escalate = policy, clock, on_escalate
 
-    async def step(self, h: Handle) -> None:
-        actor = h.actor
-        try:
-            await actor.step()
-        except Exception as exc:
-            await self._failed(h, exc)
-        else:
-            actor.ticks += 1
-
-    async def _failed(self, h: Handle, exc: Exception) -> None:
+    async def failed(self, h: Handle, exc: Exception) -> None:
+        """``h``'s step raised ``exc`` (the scheduler catches it): restart the actor, or
+        escalate (``EscalationError``) past the policy's bound."""
         now = self.clock.now()
         log.error("actor failed", actor=h.spec.name, kind=h.actor.kind.value,
                   tick=h.actor.ticks, error=repr(exc))
@@ -105,7 +98,7 @@ class Supervisor:
         try:
             await h.actor.on_start()
         except Exception as exc:
-            await self._failed(h, exc)
+            await self.failed(h, exc)
 
 
 def close_inputs(actor: Actor) -> None:

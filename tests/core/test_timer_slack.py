@@ -11,6 +11,7 @@ from __future__ import annotations
 import asyncio
 import math
 import selectors
+import types
 from typing import Any, cast
 
 import pytest
@@ -20,7 +21,7 @@ from eica_async._core.attention import Ticking, slot_floor, slot_index, slot_of
 from eica_async._core.clock import Clock
 from eica_async._core.config import ActorSpec, config_from_mapping
 from eica_async._core.scheduler import RealScheduler
-from eica_async.lowlevel import Handle
+from eica_async.lowlevel import Handle, StepFn
 
 
 def test_a_deadline_is_rounded_up_onto_the_grid() -> None:
@@ -120,7 +121,18 @@ class _FakeClock(Clock):
 def _handle(name: str, period: float, first: float) -> Handle:
     ticking = Ticking(period, 1.0, 0.0005, 60.0, next_deadline=first)
     return Handle(ActorSpec("k", name), cast(Any, object), None, cast(Any, None),
-                  cast(Any, None), ticking)
+                  cast(Any, types.SimpleNamespace(ticks=0)), ticking)
+
+
+def _scheduler(clock: Clock, step: StepFn, slack: float) -> RealScheduler:
+    """A real-time scheduler stepping ``step`` instead of the actors' own steps."""
+
+    async def failed(_h: Handle, exc: Exception) -> None:
+        raise exc
+
+    sched = RealScheduler(clock, failed, slack)
+    sched.wrap_step(lambda _own: step)
+    return sched
 
 
 def _run(slack: float, actors: list[tuple[str, float, float]], until: float,
@@ -144,7 +156,7 @@ def _run(slack: float, actors: list[tuple[str, float, float]], until: float,
         ran.append((name, served, clock.now(), time.passes))
 
     async def main() -> None:
-        sched = RealScheduler(clock, step, slack)
+        sched = _scheduler(clock, step, slack)
         handles = {name: _handle(name, p, first) for name, p, first in actors}
         if wake_at is not None:
             target = handles[wake_at[0]]
@@ -215,7 +227,7 @@ def test_an_actor_woken_often_keeps_one_wait_in_its_slot() -> None:
         steps.append(time.t)
 
     async def main() -> None:
-        sched = RealScheduler(_FakeClock(time), step, 0.005)
+        sched = _scheduler(_FakeClock(time), step, 0.005)
         h = _handle("often", 0.1, 0.0045)  # its tick waits for the 5 ms slot (index 1)
         for k in range(50):  # fifty wakes before it, each a step and a new wait
             loop.call_at(0.001 + k * 0.00005, sched.wake, h)
