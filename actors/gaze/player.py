@@ -92,7 +92,7 @@ class ScenarioPlayer(Process):
         self._note_next = 0.0
         self._layout_next = 0.0
         self.frames = len(s.positions)
-        self._send_markers = self.ctx.bus.publisher(self._keys["markers"])
+        self._markers_key = self._keys["markers"]
         self._rate, self._positions, self._valid = s.rate_hz, s.positions, s.valid
         self._last_tick = -math.inf
         # the confirming intervals' starts and ends, each sorted: at a time, confirming is
@@ -105,21 +105,21 @@ class ScenarioPlayer(Process):
         # ticks are published here too, so none is lost (decision 0217). In virtual time
         # the one tick is ``now``.
         due = self.ctx.due_ticks() or [self.ctx.clock.now()]
-        rate, positions, valid, send = self._rate, self._positions, self._valid, self._send_markers
+        publish = self.ctx.bus.publish
+        rate, positions, valid, key = self._rate, self._positions, self._valid, self._markers_key
         for now in due:
             if now <= self._last_tick:  # served already (a step off the grid repeats it)
                 continue
             i = math.floor(now * rate + 1e-9)
             if i >= self.frames:
                 return
-            send(MarkerFrame(now, positions[i], valid[i]))
+            publish(key, MarkerFrame(now, positions[i], valid[i]))
             self._last_tick = now
         if self._track is not None:
             self._publish_track(now)
         if now < self._sound_next and now < self._note_next and now < self._layout_next:
             return
         p: PlayerParams = self.params
-        publish = self.ctx.bus.publish
         if now >= self._sound_next:
             self._publish_sound(now, p.sound_block_s)
         if now >= self._note_next:

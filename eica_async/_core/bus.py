@@ -9,7 +9,6 @@ message matters (actions into the integrator, reflexes into the executer) a
 from __future__ import annotations
 
 import dataclasses
-import functools
 from collections import deque
 from collections.abc import Callable
 from enum import Enum
@@ -120,11 +119,6 @@ class Bus:
         if qos is None:
             qos = self._qos[key_str] = qos_of(key_str)
         self.transport.publish(key_str, msg, qos)
-
-    def publisher(self, key_str: str) -> Callable[[Message], None]:
-        """``publish`` on one key, for an actor that publishes there every tick: the key's
-        QoS is found once, and each call goes straight to the transport."""
-        return functools.partial(self.transport.publish, key_str, qos=qos_of(key_str))
 
     def stream(self, keyexpr: str, msg_type: type[M], maxsize: int = 256,
                overflow: Overflow = Overflow.DROP_OLDEST,

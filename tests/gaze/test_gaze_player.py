@@ -36,9 +36,6 @@ class _Bus:
     def publish(self, key: str, msg: Any) -> None:
         self.sent.append((key, msg))
 
-    def publisher(self, key: str) -> Any:
-        return lambda msg: self.publish(key, msg)
-
 
 def _player(scenario: Scenario, ticking: Ticking | None) -> tuple[ScenarioPlayer, _Bus,
                                                                    VirtualClock]:
