@@ -12,6 +12,7 @@ groups other nodes host, and re-announces it when those nodes come back
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 import zlib
@@ -196,7 +197,7 @@ class Node:
                           next_deadline=self.clock.now())
         h = Handle(spec, cls, params, ctx, actor, ticking)
         ctx.due_ticks = ticking.due
-        ctx.wake = lambda: self.scheduler.wake(h)
+        ctx.wake = functools.partial(self.scheduler.wake, h)
         ctx.end = self.end_run
         return h
 

@@ -118,7 +118,8 @@ class VirtualScheduler(Scheduler):
     def wake(self, h: Handle) -> None:
         if not h.wake_pending:
             h.wake_pending = True
-            self._push(self.vclock.now(), _WAKE, h)
+            self._seq += 1
+            heapq.heappush(self._heap, (self.vclock._now, self._seq, _WAKE, h))
 
     async def drive(self, h: Handle) -> None:
         self.reschedule(h)
