@@ -36,13 +36,18 @@ class StreamStats:
 class Stream(Generic[M]):
     """A bounded queue of messages of one type; overflow is counted, never silent."""
 
+    __slots__ = ("_keep_queued", "_queue", "maxsize", "msg_type", "on_push", "overflow",
+                 "stats", "subscription")
+
     def __init__(self, msg_type: type[M], maxsize: int,
                  overflow: Overflow = Overflow.DROP_OLDEST,
                  on_push: Callable[[], None] | None = None) -> None:
         if maxsize < 1:
             raise ValueError("maxsize must be at least 1")
         self.msg_type, self.maxsize, self.overflow = msg_type, maxsize, overflow
-        self._queue: deque[M] = deque()
+        self._keep_queued = overflow is Overflow.DROP_NEWEST
+        # DROP_OLDEST: a full deque with a maxlen lets its oldest go as the newest comes
+        self._queue: deque[M] = deque(maxlen=None if self._keep_queued else maxsize)
         self.stats = StreamStats()
         self.on_push = on_push
         self.subscription: Subscription | None = None
@@ -56,9 +61,8 @@ class Stream(Generic[M]):
         queue = self._queue
         if len(queue) >= self.maxsize:
             stats.dropped += 1
-            if self.overflow is Overflow.DROP_NEWEST:
+            if self._keep_queued:
                 return
-            queue.popleft()
         queue.append(msg)
         if self.on_push is not None:
             self.on_push()

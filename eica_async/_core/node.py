@@ -12,6 +12,7 @@ groups other nodes host, and re-announces it when those nodes come back
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 import zlib
@@ -71,9 +72,9 @@ class Node:
         self.supervisor = Supervisor(config.supervision, clock, self._escalate)
         self.scheduler: Scheduler
         if isinstance(clock, VirtualClock):
-            self.scheduler = VirtualScheduler(clock, self.supervisor.step)
+            self.scheduler = VirtualScheduler(clock, self.supervisor.failed)
         else:
-            self.scheduler = RealScheduler(clock, self.supervisor.step,
+            self.scheduler = RealScheduler(clock, self.supervisor.failed,
                                            config.scheduling.timer_slack_s)
         self.rejected_control = 0
         #: creates for a name already running with the same spec (a re-announcement)
@@ -196,7 +197,7 @@ class Node:
                           next_deadline=self.clock.now())
         h = Handle(spec, cls, params, ctx, actor, ticking)
         ctx.due_ticks = ticking.due
-        ctx.wake = lambda: self.scheduler.wake(h)
+        ctx.wake = functools.partial(self.scheduler.wake, h)
         ctx.end = self.end_run
         return h
 
