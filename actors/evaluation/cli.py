@@ -22,11 +22,18 @@ import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from actors.evaluation.config import DEFAULT_CONFIG, EvaluationConfig, load_evaluation_config
 from actors.evaluation.errors import EvaluationError
-from actors.evaluation.evaluate import Evaluation, Plan, Stopped, evaluate
-from actors.evaluation.report import write_report
+from actors.evaluation.evaluate import (
+    Evaluation,
+    Plan,
+    Stopped,
+    evaluate,
+    start_workers,
+    worker_modules,
+)
 from actors.evaluation.runs import Source
 from actors.evaluation.store import FOLDER as STORE_FOLDER
 from actors.evaluation.store import RunStore, fingerprint
@@ -104,7 +111,9 @@ def handler(args: argparse.Namespace) -> int:
                                   "not found")
             cfg = dataclasses.replace(cfg, scenario_config=args.scenario_config.resolve())
         # the swarm checked whole (Setup's components too) before any run starts
-        load_swarm_config(cfg.gaze_config, ComponentRegistry.with_plugins())
+        registry = ComponentRegistry.with_plugins()
+        swarm = load_swarm_config(cfg.gaze_config, registry)
+        start_workers(worker_modules(swarm, registry))  # their imports, while we plan
         plan = make_plan(args, cfg)
         if out.exists() and not out.is_dir():
             raise EicaError(f"--out {out}: not a directory")
@@ -153,6 +162,13 @@ def handler(args: argparse.Namespace) -> int:
 
 class _RunFailed(EvaluationError):
     """A failed run, with where the finished ones are kept."""
+
+
+def write_report(out: Path, ev: Evaluation, cfg: EvaluationConfig, command: str) -> dict[str, Any]:
+    # imported when the runs are done: matplotlib's import is a second of the start-up
+    from actors.evaluation.report import write_report as write
+
+    return write(out, ev, cfg, command)
 
 
 def _partial(args: argparse.Namespace, ev: Evaluation, cfg: EvaluationConfig) -> int:

@@ -1,9 +1,12 @@
 """Run an evaluation: every (scenario, noise level) pair, in parallel over the cores.
 
 The jobs go to a process pool started with "forkserver" (workers never inherit the threads
-of this process, e.g. the progress bar's). Scenario builds are submitted first; as each
-finishes, its runs are queued, so the cores never wait for all scenarios to exist. The wall
-time measured covers everything from pool start to the last result, the scenario
+of this process, e.g. the progress bar's). The fork server imports what a worker needs (the
+run code and the swarm's actor modules) once, as soon as the command has checked its
+configs (`start_workers`), so the workers fork warm. The pool holds one job per worker at a
+time, chosen here: a run of a scenario already built before another build, the longest
+first; so the first runs end (and are kept) early, and the last job is a short one. The
+wall time measured covers everything from pool start to the last result, the scenario
 generation included.
 """
 
@@ -12,6 +15,8 @@ from __future__ import annotations
 import contextlib
 import datetime
 import multiprocessing
+import multiprocessing.context
+import multiprocessing.forkserver
 import os
 import resource
 import signal
@@ -42,8 +47,12 @@ from actors.evaluation.errors import EvaluationError
 from actors.evaluation.runs import Built, RunResult, RunSpec, Source, build, execute, init_worker
 from actors.evaluation.store import RunStore, run_key, source_key
 from actors.scenario import NOISE_LEVELS, Tolerances, load_config
+from eica_async import ComponentRegistry, SwarmConfig
 
 log = structlog.get_logger(__name__)
+
+#: what every worker imports: the run code (the swarm runner, the generator, the metrics)
+WORKER_MODULES = ("actors.evaluation.runs",)
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,6 +92,30 @@ class Stopped(KeyboardInterrupt):
     def __init__(self, signum: int) -> None:
         super().__init__(signum)
         self.signum = signum
+
+
+def worker_modules(swarm: SwarmConfig, registry: ComponentRegistry) -> tuple[str, ...]:
+    """The modules a worker imports to run ``swarm``: the run code and its actors' modules
+    (a run's config load would import these on each worker's first run)."""
+    kinds = (registry.get(spec.kind) for spec in swarm.actors)
+    return tuple(dict.fromkeys((*WORKER_MODULES,
+                                *(cls.__module__ for cls in kinds if cls is not None))))
+
+
+def _context(modules: tuple[str, ...] = WORKER_MODULES) -> multiprocessing.context.BaseContext:
+    ctx = multiprocessing.get_context("forkserver")
+    # the fork server imports these once; every worker forks with them imported (without
+    # them each worker imported them itself: ~1.5 s of CPU per worker)
+    ctx.set_forkserver_preload(list(modules))
+    return ctx
+
+
+def start_workers(modules: tuple[str, ...] = WORKER_MODULES) -> None:
+    """Start the workers' fork server now, importing ``modules``, while this process still
+    checks and plans (the imports run on another core). A server already running is kept
+    (its imports stay what they were: a worker imports anything else it needs)."""
+    _context(modules)
+    multiprocessing.forkserver.ensure_running()
 
 
 def run_specs(plan: Plan, cfg: EvaluationConfig) -> list[RunSpec]:
@@ -151,10 +184,11 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
         with tempfile.TemporaryDirectory(prefix="eica-evaluate-") as scratch, \
                 _progress(progress, len(need), len(specs), len(resumed), jobs) as bar:
             t0 = time.perf_counter()
-            pool = ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("forkserver"),
+            pool = ProcessPoolExecutor(jobs, mp_context=_context(),
                                        initializer=init_worker, initargs=(log_level, os.getpid()))
             try:
-                _drive(pool, plan, cfg, by_source, tolerances, Path(scratch), bar, tally, store)
+                _drive(pool, jobs, plan, cfg, by_source, tolerances, Path(scratch), bar, tally,
+                       store)
             except KeyboardInterrupt as exc:
                 _stop(pool)
                 stopped = signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
@@ -195,17 +229,30 @@ def _stop(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _drive(pool: ProcessPoolExecutor, plan: Plan, cfg: EvaluationConfig,
+def _drive(pool: ProcessPoolExecutor, jobs: int, plan: Plan, cfg: EvaluationConfig,
            by_source: dict[Source, list[RunSpec]], tolerances: Tolerances, scratch: Path,
            bar: _Bar, tally: _Tally, store: RunStore | None) -> None:
-    builds: dict[Future[Built], Source] = {
-        pool.submit(build, src, plan.duration_s, cfg.scenario_config, scratch): src
-        for src in plan.sources if src in by_source}
+    queue = _Queue([src for src in plan.sources if src in by_source],
+                   _expected_s(cfg.scenario_config, plan.duration_s))
+    builds: dict[Future[Built], Source] = {}
     runs: dict[Future[RunResult], RunSpec] = {}
-    pending: set[Future[Any]] = set(builds)
-    while pending:
+    pending: set[Future[Any]] = set()
+    while True:
+        while len(pending) < jobs and queue:  # one job per worker: the choice stays here
+            job = queue.pop()
+            if isinstance(job, Source):
+                fb = pool.submit(build, job, plan.duration_s, cfg.scenario_config, scratch)
+                builds[fb] = job
+                pending.add(fb)
+            else:
+                spec, b = job
+                fr = pool.submit(execute, spec, b, tolerances, cfg.metrics_rate_hz)
+                runs[fr] = spec
+                pending.add(fr)
+        if not pending:
+            return
         done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
-        tally.peak_mb = max(tally.peak_mb, _tree_rss_mb())
+        tally.peak_mb = max(tally.peak_mb, _tree_rss_mb(pool))
         for fut in done:
             if fut in builds:
                 b = _result(fut, f"building {builds[fut].label}")
@@ -213,10 +260,7 @@ def _drive(pool: ProcessPoolExecutor, plan: Plan, cfg: EvaluationConfig,
                     store.put_build(b)
                 tally.built.append(b)
                 bar.built()
-                for spec in by_source[b.source]:
-                    f = pool.submit(execute, spec, b, tolerances, cfg.metrics_rate_hz)
-                    runs[f] = spec
-                    pending.add(f)
+                queue.built(b, by_source[b.source])
             else:
                 spec = runs[fut]
                 r = _result(fut, f"run {spec.source.label} at noise {spec.level}")
@@ -224,6 +268,38 @@ def _drive(pool: ProcessPoolExecutor, plan: Plan, cfg: EvaluationConfig,
                     store.put_run(spec, r)  # kept the moment it is known
                 tally.results.append(r)
                 bar.ran(r)
+
+
+class _Queue:
+    """The jobs not yet given to a worker: runs of built scenarios first (a run's result is
+    what is kept; a build only makes more runs possible), the longest first (the last job
+    to end is then a short one, so no worker idles long at the end), then builds, the
+    longest scenario first."""
+
+    def __init__(self, sources: list[Source], expected_s: dict[Source, float]) -> None:
+        # sorted() is stable: sources of unknown length keep the plan's order
+        self._builds = sorted(sources, key=lambda s: -expected_s.get(s, 0.0))
+        self._runs: list[tuple[RunSpec, Built]] = []
+
+    def __bool__(self) -> bool:
+        return bool(self._builds or self._runs)
+
+    def built(self, b: Built, specs: list[RunSpec]) -> None:
+        self._runs.extend((spec, b) for spec in specs)
+        self._runs.sort(key=lambda job: -job[1].duration_s)  # stable: the plan's order
+
+    def pop(self) -> Source | tuple[RunSpec, Built]:
+        return self._runs.pop(0) if self._runs else self._builds.pop(0)
+
+
+def _expected_s(scenario_config: Path, duration_s: float | None) -> dict[Source, float]:
+    """The built-ins' lengths, known before they are built (others: unknown)."""
+    out: dict[Source, float] = {}
+    for k, spec in enumerate(load_config(scenario_config).builtin, start=1):
+        length = spec.duration_s if duration_s is None else min(spec.duration_s, duration_s)
+        for group in ("reported", "calibration", "heldout"):
+            out[Source("builtin", k, group)] = length
+    return out
 
 
 def _result(fut: Future[Any], what: str) -> Any:
@@ -243,13 +319,26 @@ def _fig3_source(sources: tuple[Source, ...], k: int) -> Source | None:
     return reported[0] if reported else None
 
 
-def _tree_rss_mb() -> float:
-    me = psutil.Process()
+_watched: dict[int, psutil.Process] = {}
+
+
+def _tree_rss_mb(pool: ProcessPoolExecutor) -> float:
+    """This process's, its fork server's and its workers' resident memory, in MB. Only
+    these: `children(recursive=True)` reads every process of the machine (~5 ms a call, 4
+    calls a second, on a core the workers need)."""
+    pids = {os.getpid(), *getattr(pool, "_processes", {})}
+    server = getattr(multiprocessing.forkserver._forkserver, "_forkserver_pid", None)
+    if server is not None:
+        pids.add(server)
+    for gone in set(_watched) - pids:
+        del _watched[gone]
     total = 0
-    for p in [me, *me.children(recursive=True)]:
+    for pid in pids:
         try:
-            total += p.memory_info().rss
+            proc = _watched.get(pid) or _watched.setdefault(pid, psutil.Process(pid))
+            total += proc.memory_info().rss
         except psutil.Error:  # a process that just ended
+            _watched.pop(pid, None)
             continue
     return total / 2**20
 
