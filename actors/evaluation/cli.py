@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import functools
 import shlex
 import signal
 import sys
@@ -34,7 +35,7 @@ from actors.evaluation.evaluate import (
     start_workers,
     worker_modules,
 )
-from actors.evaluation.runs import Source
+from actors.evaluation.runs import RunResult, Source
 from actors.evaluation.store import FOLDER as STORE_FOLDER
 from actors.evaluation.store import RunStore, fingerprint
 from actors.scenario import NOISE_LEVELS, load_config
@@ -122,7 +123,8 @@ def handler(args: argparse.Namespace) -> int:
         with _sigterm_as_interrupt():
             try:
                 ev = evaluate(plan, cfg, progress=not args.no_progress, store=store,
-                              log_level=_worker_log_level(getattr(args, "log_level", "warning")))
+                              log_level=_worker_log_level(getattr(args, "log_level", "warning")),
+                              on_idle=functools.partial(_report_ahead, out))
             except EvaluationError as exc:  # a run failed: the others are kept
                 raise _RunFailed(f"{exc}\nthe finished runs are kept in "
                                  f"{out / STORE_FOLDER}: fix the cause and rerun with "
@@ -169,6 +171,16 @@ def write_report(out: Path, ev: Evaluation, cfg: EvaluationConfig, command: str)
     from actors.evaluation.report import write_report as write
 
     return write(out, ev, cfg, command)
+
+
+def _report_ahead(out: Path, finished: list[RunResult]) -> None:
+    """While the last runs go on: the report's imports and its Fig. 3 (of the run that
+    keeps the series), on the core the finished worker left."""
+    from actors.evaluation.figures import draw_fig3_ahead
+
+    fig3 = next((r for r in finished if r.intentionality is not None), None)
+    if fig3 is not None:
+        draw_fig3_ahead(out, fig3)
 
 
 def _partial(args: argparse.Namespace, ev: Evaluation, cfg: EvaluationConfig) -> int:

@@ -22,7 +22,7 @@ import resource
 import signal
 import tempfile
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -154,12 +154,16 @@ class _Tally:
 
 
 def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
-             log_level: str = "error", store: RunStore | None = None) -> Evaluation:
+             log_level: str = "error", store: RunStore | None = None,
+             on_idle: Callable[[list[RunResult]], None] | None = None) -> Evaluation:
     """Build the scenarios and run every spec; raises EvaluationError if any run fails.
 
     With a ``store``, each run is written to it as it finishes and the runs already there
     are not run again. A stop signal (Ctrl-C, SIGTERM as ``Stopped``) ends the evaluation
-    with the runs finished so far: the result is partial (``stopped_by``, ``missing``)."""
+    with the runs finished so far: the result is partial (``stopped_by``, ``missing``).
+    ``on_idle`` is called once with the runs finished so far when the last jobs are under
+    way and a worker has nothing left to do: what the caller does after the runs (the
+    report's imports, its figures) can start on that core."""
     if not plan.sources:
         raise EvaluationError("nothing to evaluate: no scenarios")
     if any(not 0.0 < lv <= 10.0 for lv in plan.levels):
@@ -188,7 +192,7 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
                                        initializer=init_worker, initargs=(log_level, os.getpid()))
             try:
                 _drive(pool, jobs, plan, cfg, by_source, tolerances, Path(scratch), bar, tally,
-                       store)
+                       store, on_idle)
             except KeyboardInterrupt as exc:
                 _stop(pool)
                 stopped = signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
@@ -231,7 +235,8 @@ def _stop(pool: ProcessPoolExecutor) -> None:
 
 def _drive(pool: ProcessPoolExecutor, jobs: int, plan: Plan, cfg: EvaluationConfig,
            by_source: dict[Source, list[RunSpec]], tolerances: Tolerances, scratch: Path,
-           bar: _Bar, tally: _Tally, store: RunStore | None) -> None:
+           bar: _Bar, tally: _Tally, store: RunStore | None,
+           on_idle: Callable[[list[RunResult]], None] | None) -> None:
     queue = _Queue([src for src in plan.sources if src in by_source],
                    _expected_s(cfg.scenario_config, plan.duration_s))
     builds: dict[Future[Built], Source] = {}
@@ -251,6 +256,9 @@ def _drive(pool: ProcessPoolExecutor, jobs: int, plan: Plan, cfg: EvaluationConf
                 pending.add(fr)
         if not pending:
             return
+        if on_idle is not None and not queue and len(pending) < jobs:
+            on_idle(list(tally.results))
+            on_idle = None
         done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
         tally.peak_mb = max(tally.peak_mb, _tree_rss_mb(pool))
         for fut in done:

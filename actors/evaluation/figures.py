@@ -49,7 +49,12 @@ def write_figures(out: Path, results: dict[str, Any], fig3_run: RunResult | None
     written: list[str] = []
     mark = _partial_mark(results)
     if fig3_run is not None and fig3_run.intentionality:
-        written.append(_fig3(out / FIG3, fig3_run, mark))
+        fig3 = out / FIG3
+        if (not mark and _AHEAD.pop(fig3, None) == _shown(fig3_run)
+                and fig3.with_suffix(".png").is_file() and fig3.with_suffix(".pdf").is_file()):
+            written.append(fig3.with_suffix(".png").name)  # drawn ahead, of this very run
+        else:
+            written.append(_fig3(fig3, fig3_run, mark))
     noise = results["noise"]
     if len(noise["levels"]) > 1:
         written.append(_fig5(out / FIG5, noise, results["table1"], mark))
@@ -64,6 +69,25 @@ def write_figures(out: Path, results: dict[str, Any], fig3_run: RunResult | None
             for suffix in (".png", ".pdf"):
                 (out / f"{stem}{suffix}").unlink(missing_ok=True)
     return written
+
+
+#: Fig. 3 drawn ahead (`draw_fig3_ahead`), by file stem: what identifies the run it shows
+_AHEAD: dict[Path, tuple[Any, ...]] = {}
+
+
+def draw_fig3_ahead(out: Path, run: RunResult) -> None:
+    """Draw Fig. 3 of ``run`` into ``out`` now, while the last runs go on (on a core that
+    would idle): the report then keeps it rather than drawing it again, unless the report
+    turns out partial (its figures are marked so)."""
+    if run.intentionality:
+        out.mkdir(parents=True, exist_ok=True)
+        _fig3(out / FIG3, run, "")
+        _AHEAD[out / FIG3] = _shown(run)
+
+
+def _shown(run: RunResult) -> tuple[Any, ...]:
+    return (run.source, run.level, run.scenario, run.robot_s, run.pose_samples, run.drivers,
+            run.mute_threshold)
 
 
 def _partial_mark(results: dict[str, Any]) -> str:

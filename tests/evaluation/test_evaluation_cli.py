@@ -131,13 +131,15 @@ def _alive(pid: int) -> bool:
 
 
 def test_sigterm_keeps_the_finished_runs_writes_a_partial_report_and_resume_ends_it(
-        tmp_path: Path) -> None:
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """SIGTERM once the first run is stored: exit 143, a report marked partial with the
-    count, the workers gone; ``--resume`` then runs only the missing run."""
+    count, the workers gone; ``--resume`` then runs only the missing run. The stop is a
+    real signal to a real command; the rerun and the resume call the same handler here
+    (two interpreters and their imports fewer)."""
     out = tmp_path / "r"
-    cmd = [sys.executable, "-m", "eica_async", "evaluate", "--out", str(out),
-           "--scenarios", "1", "2", "--levels", "--duration", "10", "--jobs", "1",
-           "--no-progress"]
+    argv = ["evaluate", "--out", str(out), "--scenarios", "1", "2", "--levels", "--duration",
+            "10", "--jobs", "1", "--no-progress"]
+    cmd = [sys.executable, "-m", "eica_async", *argv]
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 600.0  # a loaded machine: minutes for the first run
@@ -163,11 +165,12 @@ def test_sigterm_keeps_the_finished_runs_writes_a_partial_report_and_resume_ends
         if proc.poll() is None:
             proc.kill()
             proc.communicate(timeout=60)
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, check=False)
-    assert again.returncode == 1 and "add --resume to continue it" in again.stderr
-    resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=600,
-                             check=False)
-    assert resumed.returncode == 0, resumed.stderr
-    assert "2 runs (1 of them from the earlier evaluation)" in resumed.stdout
+    capsys.readouterr()
+    again = _args(*argv[1:])
+    assert again.func(again) == 1
+    assert "add --resume to continue it" in capsys.readouterr().err
+    resumed = _args(*argv[1:], "--resume")
+    assert resumed.func(resumed) == 0
+    assert "2 runs (1 of them from the earlier evaluation)" in capsys.readouterr().out
     r = json.loads((out / "results.json").read_text())
     assert not r["partial"] and r["resumed_runs"] == 1 and r["n_runs"] == 2

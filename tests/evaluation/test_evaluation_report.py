@@ -227,3 +227,36 @@ def test_a_partial_report_marks_its_figures(cfg: EvaluationConfig, tmp_path: Pat
                     missing=("builtin:1 at noise 1",))
     drawn = _drawn(monkeypatch, tmp_path, write_report(tmp_path, ev, cfg), None)
     assert {mark for _, _, mark in drawn.values()} == {"PARTIAL: 6 of 9 runs"}  # type: ignore[misc]
+
+
+def test_fig3_drawn_ahead_is_kept_unless_the_report_is_partial(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+        written: tuple[Path, dict[str, object]]) -> None:
+    """`eica evaluate` draws Fig. 3 while its last runs go on; the report keeps that drawing
+    of the same run, and draws it again (marked) when the report is partial."""
+    from actors.evaluation import figures
+
+    _, results = written
+    run = _result(1, 0.0, series=True)
+    figures.draw_fig3_ahead(tmp_path, run)
+    assert (tmp_path / "fig3_intentionality.png").is_file()
+    assert (tmp_path / "fig3_intentionality.pdf").is_file()
+    drawn: list[str] = []
+    real = figures._fig3
+
+    def counted(stem: Path, r: RunResult, mark: str) -> str:
+        drawn.append(mark)
+        return real(stem, r, mark)
+
+    monkeypatch.setattr(figures, "_fig3", counted)
+    assert "fig3_intentionality.png" in figures.write_figures(tmp_path, results, run)
+    assert drawn == []  # kept, not drawn twice
+    assert "fig3_intentionality.png" in figures.write_figures(tmp_path, results, run)
+    assert drawn == [""]  # drawn ahead once: a second report draws its own
+    for shown, report, mark in ((run, {**results, "partial": True, "n_runs": 1,
+                                       "n_planned": 2}, "PARTIAL: 1 of 2 runs"),
+                                (_result(2, 0.0, series=True), results, "")):  # another run
+        figures.draw_fig3_ahead(tmp_path, run)
+        drawn.clear()
+        figures.write_figures(tmp_path, report, shown)
+        assert drawn == [mark]
