@@ -230,28 +230,29 @@ def test_a_partial_report_marks_its_figures(cfg: EvaluationConfig, tmp_path: Pat
 
 
 def test_fig3_drawn_ahead_is_kept_unless_the_report_is_partial(
-        monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
-        written: tuple[Path, dict[str, object]]) -> None:
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     """`eica evaluate` draws Fig. 3 while its last runs go on; the report keeps that drawing
-    of the same run, and draws it again (marked) when the report is partial."""
+    of the same run, and draws it again (marked) when the report is partial. (The drawing
+    itself is faked: what is checked is which drawing the report keeps.)"""
     from actors.evaluation import figures
 
-    _, results = written
+    drawn: list[str] = []
+
+    def fake(stem: Path, r: RunResult, mark: str) -> str:
+        drawn.append(mark)
+        for suffix in (".png", ".pdf"):
+            stem.with_suffix(suffix).write_text(f"{r.scenario} {mark}")
+        return stem.with_suffix(".png").name
+
+    monkeypatch.setattr(figures, "_fig3", fake)
+    results: dict[str, object] = {"noise": {"levels": [0.0]}, "fits": {}}  # Fig. 3 only
     run = _result(1, 0.0, series=True)
     figures.draw_fig3_ahead(tmp_path, run)
-    assert (tmp_path / "fig3_intentionality.png").is_file()
-    assert (tmp_path / "fig3_intentionality.pdf").is_file()
-    drawn: list[str] = []
-    real = figures._fig3
-
-    def counted(stem: Path, r: RunResult, mark: str) -> str:
-        drawn.append(mark)
-        return real(stem, r, mark)
-
-    monkeypatch.setattr(figures, "_fig3", counted)
-    assert "fig3_intentionality.png" in figures.write_figures(tmp_path, results, run)
+    assert drawn == [""] and (tmp_path / "fig3_intentionality.pdf").is_file()
+    drawn.clear()
+    assert figures.write_figures(tmp_path, results, run) == ["fig3_intentionality.png"]
     assert drawn == []  # kept, not drawn twice
-    assert "fig3_intentionality.png" in figures.write_figures(tmp_path, results, run)
+    figures.write_figures(tmp_path, results, run)
     assert drawn == [""]  # drawn ahead once: a second report draws its own
     for shown, report, mark in ((run, {**results, "partial": True, "n_runs": 1,
                                        "n_planned": 2}, "PARTIAL: 1 of 2 runs"),
