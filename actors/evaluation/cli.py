@@ -176,11 +176,15 @@ def write_report(out: Path, ev: Evaluation, cfg: EvaluationConfig, command: str)
 def _report_ahead(out: Path, finished: list[RunResult]) -> None:
     """While the last runs go on: the report's imports and its Fig. 3 (of the run that
     keeps the series), on the core the finished worker left."""
-    from actors.evaluation.figures import draw_fig3_ahead
-
     fig3 = next((r for r in finished if r.intentionality is not None), None)
-    if fig3 is not None:
-        draw_fig3_ahead(out, fig3)
+    try:
+        from actors.evaluation.figures import draw_fig3_ahead
+
+        if fig3 is not None:
+            draw_fig3_ahead(out, fig3)
+    except Exception as exc:  # never the runs' end: the report draws it, or says why not
+        print(f"warning: Fig. 3 not drawn ahead ({type(exc).__name__}: {exc}); the report "
+              "draws it", file=sys.stderr)
 
 
 def _partial(args: argparse.Namespace, ev: Evaluation, cfg: EvaluationConfig) -> int:
