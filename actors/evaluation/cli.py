@@ -16,18 +16,26 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import functools
 import shlex
 import signal
 import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from actors.evaluation.config import DEFAULT_CONFIG, EvaluationConfig, load_evaluation_config
 from actors.evaluation.errors import EvaluationError
-from actors.evaluation.evaluate import Evaluation, Plan, Stopped, evaluate
-from actors.evaluation.report import write_report
-from actors.evaluation.runs import Source
+from actors.evaluation.evaluate import (
+    Evaluation,
+    Plan,
+    Stopped,
+    evaluate,
+    start_workers,
+    worker_modules,
+)
+from actors.evaluation.runs import RunResult, Source
 from actors.evaluation.store import FOLDER as STORE_FOLDER
 from actors.evaluation.store import RunStore, fingerprint
 from actors.scenario import NOISE_LEVELS, load_config
@@ -104,7 +112,9 @@ def handler(args: argparse.Namespace) -> int:
                                   "not found")
             cfg = dataclasses.replace(cfg, scenario_config=args.scenario_config.resolve())
         # the swarm checked whole (Setup's components too) before any run starts
-        load_swarm_config(cfg.gaze_config, ComponentRegistry.with_plugins())
+        registry = ComponentRegistry.with_plugins()
+        swarm = load_swarm_config(cfg.gaze_config, registry)
+        start_workers(worker_modules(swarm, registry))  # their imports, while we plan
         plan = make_plan(args, cfg)
         if out.exists() and not out.is_dir():
             raise EicaError(f"--out {out}: not a directory")
@@ -113,7 +123,8 @@ def handler(args: argparse.Namespace) -> int:
         with _sigterm_as_interrupt():
             try:
                 ev = evaluate(plan, cfg, progress=not args.no_progress, store=store,
-                              log_level=_worker_log_level(getattr(args, "log_level", "warning")))
+                              log_level=_worker_log_level(getattr(args, "log_level", "warning")),
+                              on_idle=functools.partial(_report_ahead, out))
             except EvaluationError as exc:  # a run failed: the others are kept
                 raise _RunFailed(f"{exc}\nthe finished runs are kept in "
                                  f"{out / STORE_FOLDER}: fix the cause and rerun with "
@@ -153,6 +164,27 @@ def handler(args: argparse.Namespace) -> int:
 
 class _RunFailed(EvaluationError):
     """A failed run, with where the finished ones are kept."""
+
+
+def write_report(out: Path, ev: Evaluation, cfg: EvaluationConfig, command: str) -> dict[str, Any]:
+    # imported when the runs are done: matplotlib's import is a second of the start-up
+    from actors.evaluation.report import write_report as write
+
+    return write(out, ev, cfg, command)
+
+
+def _report_ahead(out: Path, finished: list[RunResult]) -> None:
+    """While the last runs go on: the report's imports and its Fig. 3 (of the run that
+    keeps the series), on the core the finished worker left."""
+    fig3 = next((r for r in finished if r.intentionality is not None), None)
+    try:
+        from actors.evaluation.figures import draw_fig3_ahead
+
+        if fig3 is not None:
+            draw_fig3_ahead(out, fig3)
+    except Exception as exc:  # never the runs' end: the report draws it, or says why not
+        print(f"warning: Fig. 3 not drawn ahead ({type(exc).__name__}: {exc}); the report "
+              "draws it", file=sys.stderr)
 
 
 def _partial(args: argparse.Namespace, ev: Evaluation, cfg: EvaluationConfig) -> int:
