@@ -9,6 +9,7 @@ use pyo3::buffer::PyBuffer;
 use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
+use smallvec::SmallVec;
 
 use crate::dynamixel::bus::Reply;
 use crate::dynamixel::joints::{Drive, JointMap};
@@ -135,8 +136,7 @@ fn port<'a, 'py>(py: Python<'py>, l: &'a mut SimLink) -> PyResult<Port<'a, 'py>>
     })
 }
 
-fn py_replies(got: &Bound<'_, PyAny>) -> PyResult<Vec<Reply>> {
-    let mut out = Vec::new();
+fn py_replies(got: &Bound<'_, PyAny>, out: &mut Vec<Reply>) -> PyResult<()> {
     for r in got.try_iter()? {
         let r = r?;
         let (start, data, servo_id, late, packets): (f64, Bound<'_, PyBytes>, u8, bool, u32) =
@@ -149,7 +149,7 @@ fn py_replies(got: &Bound<'_, PyAny>) -> PyResult<Vec<Reply>> {
             late,
         });
     }
-    Ok(out)
+    Ok(())
 }
 
 impl Link for Port<'_, '_> {
@@ -157,15 +157,21 @@ impl Link for Port<'_, '_> {
 
     fn send(&mut self, data: &[u8], t: f64) -> PyResult<f64> {
         let (py, core, bus, hooked) = (self.py, self.core, self.bus, self.hooked);
-        let mut servos = |d: &[u8], t: f64, t_first: f64| -> PyResult<Vec<Reply>> {
+        let mut servos = |d: &[u8],
+                          t: f64,
+                          t_first: f64,
+                          out: &mut Vec<Reply>,
+                          spare: &mut Vec<u8>|
+         -> PyResult<()> {
             if hooked {
                 let got = bus
                     .bind(py)
                     .call_method1("receive", (PyBytes::new(py, d), t, t_first))?;
-                py_replies(&got)
+                py_replies(&got, out)
             } else {
                 let mut c = core.bind(py).try_borrow_mut()?;
-                Ok(c.inner.receive(d, t, Some(t_first), true))
+                c.inner.receive_into(d, t, Some(t_first), true, out, spare);
+                Ok(())
             }
         };
         match self.impair {
@@ -469,26 +475,29 @@ fn cast_into<'py, T: numpy::Element + Copy>(
     Ok(out.readonly().as_array().to_vec())
 }
 
-/// Goals in counts as (n,) int32: a contiguous int32 NumPy row of n is copied as it is (no
-/// borrow tracking, and not through the buffer protocol, whose export builds and frees a
-/// format string and shape per call: a 200 Hz cycle pays every line of code it runs cold);
-/// another int32 buffer of n through the buffer protocol; anything else is cast as
-/// `cast_into` casts.
-fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<i32>> {
+/// Goals in counts as (n,) int32: an int32 NumPy row of n is read element by element (no
+/// borrow tracking, no allocation, and not through the buffer protocol, whose export builds
+/// and frees a format string and shape per call: a 200 Hz cycle pays every line of code it
+/// runs cold); another int32 buffer of n through the buffer protocol; anything else is cast
+/// as `cast_into` casts.
+fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Goals> {
     if let Ok(a) = values.cast::<PyArray1<i32>>() {
-        if let Ok(v) = a.to_vec() {
-            if v.len() == n {
+        if numpy::PyUntypedArrayMethods::len(a) == n {
+            if let Some(v) = (0..n).map(|i| a.get_owned(i)).collect::<Option<Goals>>() {
                 return Ok(v);
             }
         }
     }
     if let Ok(b) = PyBuffer::<i32>::get(values) {
         if b.dimensions() == 1 && b.item_count() == n {
-            return b.to_vec(values.py());
+            return b.to_vec(values.py()).map(Goals::from_vec);
         }
     }
-    cast_into::<i32>(values, n)
+    cast_into::<i32>(values, n).map(Goals::from_vec)
 }
+
+/// One goal per servo, inline for a line of up to 16.
+type Goals = SmallVec<[i32; 16]>;
 
 /// (q rad, write mask, torque on) of the governor's `Targets` (or any object with them).
 fn governed(targets: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Option<Vec<bool>>, bool)> {

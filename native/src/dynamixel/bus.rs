@@ -43,6 +43,8 @@ pub struct Bus {
     pub bad_packets_in: u64,
     gains: Vec<f64>,
     gains_dt: f64,
+    /// The answers to the instruction being executed, kept from one packet to the next.
+    answers: Answers,
 }
 
 /// One status packet to send: servo index, error number, parameters.
@@ -81,6 +83,7 @@ impl Bus {
             bad_packets_in: 0,
             gains: Vec::new(),
             gains_dt: f64::NAN,
+            answers: Answers::new(),
         }
     }
 
@@ -138,6 +141,22 @@ impl Bus {
         t_first: Option<f64>,
         merge: bool,
     ) -> Vec<Reply> {
+        let mut replies = Vec::new();
+        self.receive_into(data, t, t_first, merge, &mut replies, &mut Vec::new());
+        replies
+    }
+
+    /// `receive`, the replies appended to `replies`; the first reply's bytes are framed into
+    /// `spare` (a buffer the link hands back once read, so a healthy cycle allocates none).
+    pub fn receive_into(
+        &mut self,
+        data: &[u8],
+        t: f64,
+        t_first: Option<f64>,
+        merge: bool,
+        replies: &mut Vec<Reply>,
+        spare: &mut Vec<u8>,
+    ) {
         if self.next_step_t <= t {
             self.advance_to(t);
         }
@@ -146,24 +165,29 @@ impl Bus {
             self.bad_packets_in += 1;
         }
         self.rx_end = t;
-        let mut replies = Vec::new();
         // One whole valid packet and nothing buffered (every packet of a healthy line): what
         // the parser would make of it, read in place.
         if self.parser.pending() == 0 {
             if let Ok(pkt) = p::decode_view(data) {
-                self.take(&pkt, t, merge, &mut replies);
-                return replies;
+                self.take(&pkt, t, merge, replies, spare);
+                return;
             }
         }
-        self.receive_parsed(data, t, merge, &mut replies);
-        replies
+        self.receive_parsed(data, t, merge, replies, spare);
     }
 
     /// `receive` through the resynchronising parser: a packet split or bad, or bytes
     /// buffered (faults; out of the healthy cycle's code).
     #[cold]
     #[inline(never)]
-    fn receive_parsed(&mut self, data: &[u8], t: f64, merge: bool, replies: &mut Vec<Reply>) {
+    fn receive_parsed(
+        &mut self,
+        data: &[u8],
+        t: f64,
+        merge: bool,
+        replies: &mut Vec<Reply>,
+        spare: &mut Vec<u8>,
+    ) {
         for item in self.parser.feed(data) {
             match item {
                 Err(e) => {
@@ -177,14 +201,21 @@ impl Bus {
                         params: Cow::Borrowed(&pkt.params),
                         error: pkt.error,
                     };
-                    self.take(&view, t, merge, replies);
+                    self.take(&view, t, merge, replies, spare);
                 }
             }
         }
     }
 
     /// A packet that reached the servos whole and valid: executed, its answers framed.
-    fn take(&mut self, pkt: &PacketView<'_>, t: f64, merge: bool, replies: &mut Vec<Reply>) {
+    fn take(
+        &mut self,
+        pkt: &PacketView<'_>,
+        t: f64,
+        merge: bool,
+        replies: &mut Vec<Reply>,
+        spare: &mut Vec<u8>,
+    ) {
         self.packets_in += 1;
         if pkt.instruction == p::STATUS {
             return; // another device's answer: servos ignore it
@@ -195,8 +226,10 @@ impl Bus {
             replies.extend(self.fast_read(pkt, t));
             return;
         }
-        let answers = self.execute(pkt, t);
-        self.frame(answers, t, merge, replies);
+        let mut answers = std::mem::take(&mut self.answers);
+        self.execute(pkt, t, &mut answers);
+        self.frame(&mut answers, t, merge, replies, spare);
+        self.answers = answers;
     }
 
     fn error_byte(&self, i: usize, number: u8) -> u8 {
@@ -211,12 +244,24 @@ impl Bus {
     /// The status packets of `answers`, framed into one buffer; with `merge`, equal sized
     /// packets that start together stay one `Reply` (a sync read's answers), else each is
     /// its own.
-    fn frame(&self, answers: Answers, t: f64, merge: bool, out: &mut Vec<Reply>) {
+    fn frame(
+        &self,
+        answers: &mut Answers,
+        t: f64,
+        merge: bool,
+        out: &mut Vec<Reply>,
+        spare: &mut Vec<u8>,
+    ) {
+        if answers.is_empty() {
+            return;
+        }
         let size: usize = answers.iter().map(|a| 11 + a.2.len() + a.2.len() / 3).sum();
-        let mut data = Vec::with_capacity(size);
+        let mut data = std::mem::take(spare);
+        data.clear();
+        data.reserve(size);
         // per packet framed: (end in `data`, start time, servo id)
         let mut packets: SmallVec<[(usize, f64, u8); 16]> = SmallVec::new();
-        for (i, number, params) in answers {
+        for (i, number, params) in answers.drain(..) {
             let s = &self.servos[i];
             let err = self.error_byte(i, number);
             if p::encode_status_into(&mut data, s.id(), err, &params).is_ok() {
@@ -224,6 +269,7 @@ impl Bus {
             }
         }
         let Some(&(first_len, start, servo_id)) = packets.first() else {
+            *spare = data;
             return;
         };
         let same = packets
@@ -250,6 +296,7 @@ impl Bus {
             });
             from = end;
         }
+        *spare = data;
     }
 
     #[cold]
@@ -258,12 +305,12 @@ impl Bus {
             return;
         }
         let Some(sid) = e.servo_id else { return };
-        let answers: Answers = self
+        let mut answers: Answers = self
             .unicast(sid)
             .into_iter()
             .map(|i| (i, se::CRC, Data::new()))
             .collect();
-        self.frame(answers, t, false, out);
+        self.frame(&mut answers, t, false, out, &mut Vec::new());
     }
 
     /// Servos that take a packet to `sid` as theirs (by ID; Secondary ID too: those execute
@@ -321,7 +368,7 @@ impl Bus {
     }
 
     /// Execute one instruction packet; the status packets it calls for.
-    fn execute(&mut self, pkt: &PacketView<'_>, t: f64) -> Answers {
+    fn execute(&mut self, pkt: &PacketView<'_>, t: f64, out: &mut Answers) {
         // A line's every cycle: a broadcast Sync Write and Sync Read, dispatched here so that
         // the code they run stays small and together (a 200 Hz cycle runs it with cold
         // caches); every other instruction in `execute_any`.
@@ -331,13 +378,14 @@ impl Bus {
                     self.servos[i].last_instruction_t = t;
                 }
                 if pkt.instruction == inst::SYNC_READ {
-                    return self.sync_read(&pkt.params);
+                    self.sync_read(&pkt.params, out);
+                } else {
+                    self.sync_write(&pkt.params);
                 }
-                self.sync_write(&pkt.params);
-                return Answers::new();
+                return;
             }
         }
-        self.execute_any(pkt, t)
+        out.append(&mut self.execute_any(pkt, t));
     }
 
     #[cold]
@@ -488,7 +536,7 @@ impl Bus {
                     return self.instruction_error(&targets, pkt.instruction);
                 }
                 return match pkt.instruction {
-                    inst::SYNC_READ => self.sync_read(params),
+                    inst::SYNC_READ => self.sync_read_new(params),
                     inst::SYNC_WRITE => {
                         self.sync_write(params);
                         Answers::new()
@@ -522,16 +570,23 @@ impl Bus {
         }
     }
 
-    fn sync_read(&self, params: &[u8]) -> Answers {
+    fn sync_read_new(&self, params: &[u8]) -> Answers {
+        let mut out = Answers::new();
+        self.sync_read(params, &mut out);
+        out
+    }
+
+    fn sync_read(&self, params: &[u8], out: &mut Answers) {
         let Some((a, n)) = params.get(..4).and_then(addr_len) else {
-            return Answers::new();
+            return;
         };
-        params[4..]
-            .iter()
-            .filter_map(|&sid| self.by_id(sid))
-            .filter(|&i| self.returns(i, inst::SYNC_READ))
-            .map(|i| self.read_answer(i, a, n))
-            .collect()
+        out.extend(
+            params[4..]
+                .iter()
+                .filter_map(|&sid| self.by_id(sid))
+                .filter(|&i| self.returns(i, inst::SYNC_READ))
+                .map(|i| self.read_answer(i, a, n)),
+        );
     }
 
     fn sync_write(&mut self, params: &[u8]) {
@@ -590,7 +645,7 @@ impl Bus {
     #[cold]
     pub fn fast_read(&self, pkt: &PacketView<'_>, t: f64) -> Option<Reply> {
         let answers: Answers = match pkt.instruction {
-            inst::FAST_SYNC_READ => self.sync_read(&pkt.params),
+            inst::FAST_SYNC_READ => self.sync_read_new(&pkt.params),
             inst::FAST_BULK_READ => self.bulk_read(&pkt.params),
             _ => return None,
         };

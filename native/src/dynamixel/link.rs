@@ -26,8 +26,10 @@ pub struct LinkStats {
     pub busy_s: f64,
 }
 
-/// What the servos do with bytes that reached them: `(data, t, t_first)` → the replies.
-pub type Servos<'a, E> = dyn FnMut(&[u8], f64, f64) -> Result<Vec<Reply>, E> + 'a;
+/// What the servos do with bytes that reached them: `(data, t, t_first, replies, spare)`,
+/// the replies appended to `replies`; `spare` is a buffer to frame the first of them into.
+pub type Servos<'a, E> =
+    dyn FnMut(&[u8], f64, f64, &mut Vec<Reply>, &mut Vec<u8>) -> Result<(), E> + 'a;
 /// A fault injector: `(data, t, to_bus)` → the bytes delivered (`None`: dropped).
 pub type Impair<'a, E> = dyn FnMut(&[u8], f64, bool) -> Result<Option<Vec<u8>>, E> + 'a;
 
@@ -39,6 +41,10 @@ pub struct SimLink {
     byte_s: f64,
     /// (first byte arrives, last byte arrives, bytes), sorted by arrival.
     rx: Vec<(f64, f64, Vec<u8>)>,
+    /// The servos' replies to one packet, and a read answer's buffer handed back to the
+    /// servos: a healthy cycle allocates nothing.
+    replies: Vec<Reply>,
+    spare: Vec<u8>,
 }
 
 impl SimLink {
@@ -50,6 +56,8 @@ impl SimLink {
             stats: LinkStats::default(),
             byte_s: 10.0 / f64::from(baud),
             rx: Vec::new(),
+            replies: Vec::new(),
+            spare: Vec::new(),
         }
     }
 
@@ -78,10 +86,13 @@ impl SimLink {
             None => Some(Cow::Borrowed(data)),
         };
         if let Some(d) = delivered {
-            let replies = servos(&d, end, start)?;
+            let mut replies = std::mem::take(&mut self.replies);
+            replies.clear();
+            servos(&d, end, start, &mut replies, &mut self.spare)?;
             if !replies.is_empty() {
-                self.schedule(replies, impair)?;
+                self.schedule(&mut replies, impair)?;
             }
+            self.replies = replies;
         }
         Ok(end)
     }
@@ -104,16 +115,16 @@ impl SimLink {
 
     fn schedule<E>(
         &mut self,
-        replies: Vec<Reply>,
+        replies: &mut Vec<Reply>,
         mut impair: Option<&mut Impair<'_, E>>,
     ) -> Result<(), E> {
         let byte_s = self.byte_s;
         let mut resort = false;
-        for r in replies {
+        for r in replies.drain(..) {
             if r.packets > 1 && impair.is_some() {
                 // Each packet of a block can be dropped or corrupted on its own.
                 let size = r.data.len() / r.packets as usize;
-                let parts = (0..r.packets as usize)
+                let mut parts = (0..r.packets as usize)
                     .map(|i| Reply {
                         start: r.start,
                         data: r.data[i * size..(i + 1) * size].to_vec(),
@@ -122,7 +133,7 @@ impl SimLink {
                         late: false,
                     })
                     .collect();
-                self.schedule(parts, impair.as_deref_mut())?;
+                self.schedule(&mut parts, impair.as_deref_mut())?;
                 continue;
             }
             if r.late {
@@ -178,11 +189,15 @@ impl SimLink {
         }
         let byte_s = self.byte_s;
         let mut last = -1.0;
+        let spare = &mut self.spare;
         // in arrival order: what arrived is taken, a packet cut keeps its rest
         self.rx.retain_mut(|(t0, t1, data)| {
             if *t1 <= deadline {
                 out.extend_from_slice(data);
                 last = *t1;
+                if data.capacity() > spare.capacity() {
+                    *spare = std::mem::take(data);
+                }
                 false
             } else if *t0 < deadline {
                 let n = (((deadline - *t0) / byte_s) as usize).min(data.len());
@@ -219,7 +234,10 @@ impl Link for SimPort<'_> {
     fn send(&mut self, data: &[u8], t: f64) -> Result<f64, Infallible> {
         let bus = &mut *self.bus;
         let mut servos =
-            |d: &[u8], t: f64, t_first: f64| Ok(bus.receive(d, t, Some(t_first), true));
+            |d: &[u8], t: f64, t_first: f64, out: &mut Vec<Reply>, spare: &mut Vec<u8>| {
+                bus.receive_into(d, t, Some(t_first), true, out, spare);
+                Ok(())
+            };
         self.link.send(data, t, &mut servos, None)
     }
 
@@ -240,8 +258,13 @@ impl Link for SimPort<'_> {
 mod tests {
     use super::*;
 
-    fn echo(replies: Vec<Reply>) -> impl FnMut(&[u8], f64, f64) -> Result<Vec<Reply>, Infallible> {
-        move |_, _, _| Ok(replies.clone())
+    fn echo(
+        replies: Vec<Reply>,
+    ) -> impl FnMut(&[u8], f64, f64, &mut Vec<Reply>, &mut Vec<u8>) -> Result<(), Infallible> {
+        move |_, _, _, out, _| {
+            out.extend(replies.iter().cloned());
+            Ok(())
+        }
     }
 
     fn reply(start: f64, data: &[u8], packets: u32, late: bool) -> Reply {
