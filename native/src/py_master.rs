@@ -393,6 +393,7 @@ impl BusMaster {
         with_link(py, link, sim, |l| f(d, inner, l))
     }
 
+    #[link_section = ".text.eica_servo"]
     fn events<'py>(&self, py: Python<'py>, events: &[Event]) -> PyResult<Bound<'py, PyTuple>> {
         if events.is_empty() {
             return Ok(PyTuple::empty(py));
@@ -443,6 +444,7 @@ impl BusMaster {
         }
     }
 
+    #[link_section = ".text.eica_servo"]
     fn report(&self, py: Python<'_>, r: Report) -> PyResult<CycleReport> {
         Ok(CycleReport {
             events: self.events(py, &r.events)?.unbind(),
@@ -480,6 +482,7 @@ fn cast_into<'py, T: numpy::Element + Copy>(
 /// and frees a format string and shape per call: a 200 Hz cycle pays every line of code it
 /// runs cold); another int32 buffer of n through the buffer protocol; anything else is cast
 /// as `cast_into` casts.
+#[link_section = ".text.eica_servo"]
 fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Goals> {
     if let Ok(a) = values.cast::<PyArray1<i32>>() {
         if numpy::PyUntypedArrayMethods::len(a) == n {

@@ -90,6 +90,7 @@ impl Bus {
     // -- time -------------------------------------------------------------------------------
 
     /// One bus step (at `next_step_t`); returns its time.
+    #[link_section = ".text.eica_servo"]
     pub fn step_once(&mut self) -> f64 {
         let t = self.next_step_t;
         let dt = self.cycle_s;
@@ -148,6 +149,7 @@ impl Bus {
 
     /// `receive`, the replies appended to `replies`; the first reply's bytes are framed into
     /// `spare` (a buffer the link hands back once read, so a healthy cycle allocates none).
+    #[link_section = ".text.eica_servo"]
     pub fn receive_into(
         &mut self,
         data: &[u8],
@@ -208,6 +210,7 @@ impl Bus {
     }
 
     /// A packet that reached the servos whole and valid: executed, its answers framed.
+    #[link_section = ".text.eica_servo"]
     fn take(
         &mut self,
         pkt: &PacketView<'_>,
@@ -244,6 +247,7 @@ impl Bus {
     /// The status packets of `answers`, framed into one buffer; with `merge`, equal sized
     /// packets that start together stay one `Reply` (a sync read's answers), else each is
     /// its own.
+    #[link_section = ".text.eica_servo"]
     fn frame(
         &self,
         answers: &mut Answers,
@@ -315,6 +319,7 @@ impl Bus {
 
     /// Servos that take a packet to `sid` as theirs (by ID; Secondary ID too: those execute
     /// but never answer), each with whether it answers.
+    #[link_section = ".text.eica_servo"]
     fn addressed(&self, sid: u8) -> Targets {
         self.servos
             .iter()
@@ -368,6 +373,7 @@ impl Bus {
     }
 
     /// Execute one instruction packet; the status packets it calls for.
+    #[link_section = ".text.eica_servo"]
     fn execute(&mut self, pkt: &PacketView<'_>, t: f64, out: &mut Answers) {
         // A line's every cycle: a broadcast Sync Write and Sync Read, dispatched here so that
         // the code they run stays small and together (a 200 Hz cycle runs it with cold
@@ -562,6 +568,7 @@ impl Bus {
             .collect()
     }
 
+    #[link_section = ".text.eica_servo"]
     fn read_answer(&self, i: usize, a: u16, n: u16) -> Answer {
         let mut d = Data::new();
         match self.servos[i].read_into(a, n, &mut d) {
@@ -576,6 +583,7 @@ impl Bus {
         out
     }
 
+    #[link_section = ".text.eica_servo"]
     fn sync_read(&self, params: &[u8], out: &mut Answers) {
         let Some((a, n)) = params.get(..4).and_then(addr_len) else {
             return;
@@ -589,6 +597,7 @@ impl Bus {
         );
     }
 
+    #[link_section = ".text.eica_servo"]
     fn sync_write(&mut self, params: &[u8]) {
         let Some((a, n)) = params.get(..4).and_then(addr_len) else {
             return;

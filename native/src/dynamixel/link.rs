@@ -67,6 +67,7 @@ impl SimLink {
 
     /// Transmit `data` from the master from `t` (or when the wire is free); the time its
     /// last byte left. The servos' answers are queued for `read_until`.
+    #[link_section = ".text.eica_servo"]
     pub fn send<E>(
         &mut self,
         data: &[u8],
@@ -113,6 +114,7 @@ impl SimLink {
         Ok(got)
     }
 
+    #[link_section = ".text.eica_servo"]
     fn schedule<E>(
         &mut self,
         replies: &mut Vec<Reply>,
@@ -180,6 +182,7 @@ impl SimLink {
     }
 
     /// `read_until`, the bytes appended to `out`.
+    #[link_section = ".text.eica_servo"]
     pub fn read_into(&mut self, deadline: f64, out: &mut Vec<u8>) -> f64 {
         let Some(first) = self.rx.first() else {
             return -1.0;
@@ -258,13 +261,11 @@ impl Link for SimPort<'_> {
 mod tests {
     use super::*;
 
-    fn echo(
-        replies: Vec<Reply>,
-    ) -> impl FnMut(&[u8], f64, f64, &mut Vec<Reply>, &mut Vec<u8>) -> Result<(), Infallible> {
-        move |_, _, _, out, _| {
+    fn echo(replies: Vec<Reply>) -> Box<Servos<'static, Infallible>> {
+        Box::new(move |_, _, _, out, _| {
             out.extend(replies.iter().cloned());
             Ok(())
-        }
+        })
     }
 
     fn reply(start: f64, data: &[u8], packets: u32, late: bool) -> Reply {

@@ -47,6 +47,7 @@ pub struct Sorted {
 
 impl Sorted {
     /// `sort_status_block(rx, ids, length)` into these buffers.
+    #[link_section = ".text.eica_servo"]
     pub fn sort(&mut self, rx: &[u8], ids: &[u8], length: usize) {
         let n = ids.len();
         self.outcome.clear();
@@ -379,6 +380,7 @@ impl Master {
     // -- the cycle ------------------------------------------------------------------------
 
     /// Sync write `goals` (where `mask`) then sync read the state, from `now`.
+    #[link_section = ".text.eica_servo"]
     pub fn cycle<L: Link + ?Sized>(
         &mut self,
         link: &mut L,
@@ -394,6 +396,7 @@ impl Master {
     }
 
     /// Sync write Goal Position to the masked servos that are not blocked.
+    #[link_section = ".text.eica_servo"]
     pub fn write_goals<L: Link + ?Sized>(
         &mut self,
         link: &mut L,
@@ -428,6 +431,7 @@ impl Master {
     }
 
     /// Sync read every servo's state; detect and report faults (same cycle).
+    #[link_section = ".text.eica_servo"]
     pub fn read_state<L: Link + ?Sized>(
         &mut self,
         link: &mut L,
@@ -509,6 +513,7 @@ impl Master {
 
     /// GOAL_MISMATCH for each servo read whose goal differs from the one written; those read
     /// are checked off, the others stay pending.
+    #[link_section = ".text.eica_servo"]
     fn check_goals(&mut self, data: &[u8], fresh: &[bool]) {
         let n = self.ids.len();
         let read = |i: usize| at_i32(data, i * STATE_LEN);

@@ -164,6 +164,7 @@ fn frame(servo_id: u8, parts: &[&[u8]]) -> Result<Vec<u8>, PacketError> {
 
 /// `frame`, appended to `out` (several packets in one buffer: a sync read's answers, back
 /// to back). On an error `out` is left as it was.
+#[link_section = ".text.eica_servo"]
 fn frame_into(out: &mut Vec<u8>, servo_id: u8, parts: &[&[u8]]) -> Result<(), PacketError> {
     let at = out.len();
     out.extend_from_slice(&HEADER);
@@ -202,6 +203,7 @@ pub fn encode(servo_id: u8, instruction: u8, params: &[u8]) -> Result<Vec<u8>, P
 }
 
 /// `encode`, appended to `out`; on an error `out` is left as it was.
+#[link_section = ".text.eica_servo"]
 pub fn encode_into(
     out: &mut Vec<u8>,
     servo_id: u8,
@@ -224,6 +226,7 @@ pub fn encode_status(servo_id: u8, error: u8, params: &[u8]) -> Result<Vec<u8>, 
 }
 
 /// `encode_status`, appended to `out`; on an error `out` is left as it was.
+#[link_section = ".text.eica_servo"]
 pub fn encode_status_into(
     out: &mut Vec<u8>,
     servo_id: u8,
@@ -239,6 +242,7 @@ pub fn decode(packet: &[u8]) -> Result<Packet, PacketError> {
 }
 
 /// `decode`, the parameters borrowed from `packet` where they hold no stuffing.
+#[link_section = ".text.eica_servo"]
 pub fn decode_view(packet: &[u8]) -> Result<PacketView<'_>, PacketError> {
     if packet.len() < 10 || !packet.starts_with(&HEADER) {
         return Err(PacketError::framing("no Protocol 2.0 header", None));
@@ -266,6 +270,7 @@ pub fn decode_view(packet: &[u8]) -> Result<PacketView<'_>, PacketError> {
 
 /// Decode one packet whose header and length field were checked
 /// (`3 <= length <= MAX_LENGTH`, `packet.len() == 7 + length`).
+#[link_section = ".text.eica_servo"]
 fn decode_framed(packet: &[u8], sid: u8, length: usize) -> Result<PacketView<'_>, PacketError> {
     let end = 5 + length;
     let (Some(body), Some(&lo), Some(&hi)) =

@@ -237,6 +237,7 @@ impl Servo {
     }
 
     /// `read`, appended to `out` (left as it was on an error).
+    #[link_section = ".text.eica_servo"]
     pub fn read_into(
         &self,
         address: u16,
@@ -262,6 +263,7 @@ impl Servo {
     }
 
     /// The checks of a write of `data` at `address`, without writing; the resolved bytes.
+    #[link_section = ".text.eica_servo"]
     pub fn check_write(&self, address: u16, data: &[u8]) -> Result<Writes, u8> {
         if usize::from(address) + data.len() > TABLE_SIZE {
             return Err(se::ACCESS);
@@ -278,6 +280,7 @@ impl Servo {
     }
 
     /// Every register written must be defined, written whole, writable now and in range.
+    #[link_section = ".text.eica_servo"]
     fn validate(&self, writes: &[(u16, u8)]) -> Result<(), u8> {
         // the table as it would be after the write, read register by register (no copy);
         // a register outside the bytes written is read as it is
@@ -380,6 +383,7 @@ impl Servo {
     }
 
     /// Check and apply a write: the status error number (0: done).
+    #[link_section = ".text.eica_servo"]
     pub fn write(&mut self, address: u16, data: &[u8]) -> u8 {
         match self.check_write(address, data) {
             Ok(w) => {
@@ -467,6 +471,7 @@ impl Servo {
     // -- motion -----------------------------------------------------------------------------
 
     /// One step of `dt` seconds; `k` = the lag's gain for `dt` (see `gain`).
+    #[link_section = ".text.eica_servo"]
     pub fn step(&mut self, dt: f64, k: f64) {
         let mode = self.byte(addr::OPERATING_MODE);
         if !self.torque_on() {
@@ -558,6 +563,7 @@ impl Servo {
         -(-dt / self.tau_s).exp_m1() / dt
     }
 
+    #[link_section = ".text.eica_servo"]
     fn write_present(&mut self, v: f64) {
         let units = (v * VELOCITY_UNITS_PER_COUNT_S).round_ties_even();
         let present = self.pos.round_ties_even();
