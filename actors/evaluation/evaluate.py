@@ -21,6 +21,7 @@ import os
 import resource
 import signal
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -161,9 +162,11 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
     With a ``store``, each run is written to it as it finishes and the runs already there
     are not run again. A stop signal (Ctrl-C, SIGTERM as ``Stopped``) ends the evaluation
     with the runs finished so far: the result is partial (``stopped_by``, ``missing``).
-    ``on_idle`` is called once with the runs finished so far when the last jobs are under
-    way and a worker has nothing left to do: what the caller does after the runs (the
-    report's imports, its figures) can start on that core."""
+    ``on_idle`` is called once, in a thread of its own, with the runs finished so far: as
+    soon as the run that keeps its series (Fig. 3's, run first) is among them, else when
+    the last jobs are under way and a worker has nothing left to do; what the caller does
+    after the runs (the report's imports, its figures) then overlaps the runs instead of
+    following the last one. It is joined before this returns."""
     if not plan.sources:
         raise EvaluationError("nothing to evaluate: no scenarios")
     if any(not 0.0 < lv <= 10.0 for lv in plan.levels):
@@ -190,9 +193,10 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
             t0 = time.perf_counter()
             pool = ProcessPoolExecutor(jobs, mp_context=_context(),
                                        initializer=init_worker, initargs=(log_level, os.getpid()))
+            ahead = _Ahead(on_idle)
             try:
                 _drive(pool, jobs, plan, cfg, by_source, tolerances, Path(scratch), bar, tally,
-                       store, on_idle)
+                       store, ahead)
             except KeyboardInterrupt as exc:
                 _stop(pool)
                 stopped = signal.Signals(getattr(exc, "signum", signal.SIGINT)).name
@@ -201,6 +205,8 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
                 raise
             else:
                 pool.shutdown()
+            finally:
+                ahead.join()
     wall = time.perf_counter() - t0
     fresh = tally.results
     if store is not None:
@@ -233,12 +239,34 @@ def _stop(pool: ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
+class _Ahead:
+    """The caller's work after the runs (``on_idle``), started once in a thread while the
+    last runs go on: the pool's loop keeps handing out jobs meanwhile."""
+
+    def __init__(self, work: Callable[[list[RunResult]], None] | None) -> None:
+        self._work = work
+        self._thread: threading.Thread | None = None
+
+    def start(self, finished: list[RunResult]) -> None:
+        work, self._work = self._work, None
+        if work is not None:
+            self._thread = threading.Thread(target=work, args=(finished,),
+                                            name="eica-evaluate-ahead", daemon=True)
+            self._thread.start()
+
+    def join(self) -> None:
+        self._work = None
+        if self._thread is not None:
+            self._thread.join()
+
+
 def _drive(pool: ProcessPoolExecutor, jobs: int, plan: Plan, cfg: EvaluationConfig,
            by_source: dict[Source, list[RunSpec]], tolerances: Tolerances, scratch: Path,
-           bar: _Bar, tally: _Tally, store: RunStore | None,
-           on_idle: Callable[[list[RunResult]], None] | None) -> None:
+           bar: _Bar, tally: _Tally, store: RunStore | None, ahead: _Ahead) -> None:
+    series = next((s.source for specs in by_source.values() for s in specs if s.keep_series),
+                  None)
     queue = _Queue([src for src in plan.sources if src in by_source],
-                   _expected_s(cfg.scenario_config, plan.duration_s))
+                   _expected_s(cfg.scenario_config, plan.duration_s), series)
     builds: dict[Future[Built], Source] = {}
     runs: dict[Future[RunResult], RunSpec] = {}
     pending: set[Future[Any]] = set()
@@ -256,9 +284,8 @@ def _drive(pool: ProcessPoolExecutor, jobs: int, plan: Plan, cfg: EvaluationConf
                 pending.add(fr)
         if not pending:
             return
-        if on_idle is not None and not queue and len(pending) < jobs:
-            on_idle(list(tally.results))
-            on_idle = None
+        if not queue and len(pending) < jobs:
+            ahead.start(list(tally.results))
         done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
         tally.peak_mb = max(tally.peak_mb, _tree_rss_mb(pool))
         for fut in done:
@@ -276,17 +303,22 @@ def _drive(pool: ProcessPoolExecutor, jobs: int, plan: Plan, cfg: EvaluationConf
                     store.put_run(spec, r)  # kept the moment it is known
                 tally.results.append(r)
                 bar.ran(r)
+                if spec.keep_series:
+                    ahead.start(list(tally.results))
 
 
 class _Queue:
     """The jobs not yet given to a worker: runs of built scenarios first (a run's result is
     what is kept; a build only makes more runs possible), the longest first (the last job
     to end is then a short one, so no worker idles long at the end), then builds, the
-    longest scenario first."""
+    longest scenario first. The scenario of the run that keeps its series (`series`,
+    Fig. 3's) is built and run before all others: its figure is then drawn while the
+    other runs go on, not after the last one."""
 
-    def __init__(self, sources: list[Source], expected_s: dict[Source, float]) -> None:
+    def __init__(self, sources: list[Source], expected_s: dict[Source, float],
+                 series: Source | None = None) -> None:
         # sorted() is stable: sources of unknown length keep the plan's order
-        self._builds = sorted(sources, key=lambda s: -expected_s.get(s, 0.0))
+        self._builds = sorted(sources, key=lambda s: (s != series, -expected_s.get(s, 0.0)))
         self._runs: list[tuple[RunSpec, Built]] = []
 
     def __bool__(self) -> bool:
@@ -294,7 +326,8 @@ class _Queue:
 
     def built(self, b: Built, specs: list[RunSpec]) -> None:
         self._runs.extend((spec, b) for spec in specs)
-        self._runs.sort(key=lambda job: -job[1].duration_s)  # stable: the plan's order
+        # stable: the plan's order
+        self._runs.sort(key=lambda job: (not job[0].keep_series, -job[1].duration_s))
 
     def pop(self) -> Source | tuple[RunSpec, Built]:
         return self._runs.pop(0) if self._runs else self._builds.pop(0)

@@ -2,7 +2,7 @@
 
 A scenario is built (generated) once per evaluation, by whichever worker gets the job, and
 handed to the others as a pickle in the evaluation's scratch folder; each worker keeps the
-last ones it loaded, since runs come scenario by scenario (generating costs ~2 s, loading a
+last ones it built or loaded, since runs come scenario by scenario (generating costs ~2 s, loading a
 pickle ~10 ms). Each run is one `run_scenario` (the full swarm of the gaze config, in virtual
 time, adding the noise itself), and its figures are computed from the run's head pose
 against the scenario's ground truth.
@@ -10,9 +10,10 @@ against the scenario's ground truth.
 
 from __future__ import annotations
 
+import collections
 import ctypes
 import dataclasses
-import functools
+import importlib
 import os
 import pickle
 import resource
@@ -116,6 +117,20 @@ def init_worker(log_level: str, owner: int) -> None:
     # stop means (keep the finished runs, write a partial report); a worker only ends.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     exit_with(owner)
+    _no_huge_pages()
+
+
+def _no_huge_pages() -> None:
+    # numpy asks the kernel for transparent huge pages for its large arrays (madvise); a
+    # scenario build's short-lived temporaries then spend about as much CPU in the kernel
+    # (faulting and compacting 2 MB pages) as in numpy itself (docs/decisions/0176)
+    try:
+        multiarray = importlib.import_module("numpy._core.multiarray")
+    except ImportError:
+        return
+    setter = getattr(multiarray, "_set_madvise_hugepage", None)
+    if setter is not None:
+        setter(False)
 
 
 def build(source: Source, duration_s: float | None, scenario_config: Path,
@@ -141,6 +156,7 @@ def _build(source: Source, duration_s: float | None, scenario_config: Path,
         scenario = truncate(scenario, duration_s)
     path = folder / f"{source.kind}-{source.number}.pickle"
     path.write_bytes(pickle.dumps(scenario, protocol=pickle.HIGHEST_PROTOCOL))
+    _keep(str(path), scenario)  # its first run mostly comes here: no need to read it back
     built = Built(source, path, scenario.name, int(scenario.meta.get("seed", -1)),
                   scenario.duration_s, time.perf_counter() - t0, time.process_time() - c0,
                   truth_kind(scenario), scenario.head_track is not None)
@@ -244,11 +260,25 @@ def _clip(intervals: np.ndarray, end: float) -> np.ndarray:
     return intervals_array(kept)
 
 
-@functools.lru_cache(maxsize=2)
+#: the scenarios this worker built or loaded last, by pickle path (runs arrive scenario by
+#: scenario, and a scenario's first run mostly goes to the worker that just built it)
+_LOADED: collections.OrderedDict[str, Scenario] = collections.OrderedDict()
+_KEEP = 2
+
+
+def _keep(path: str, scenario: Scenario) -> Scenario:
+    _LOADED[path] = scenario
+    _LOADED.move_to_end(path)
+    while len(_LOADED) > _KEEP:
+        _LOADED.popitem(last=False)
+    return scenario
+
+
 def _load(path: str) -> Scenario:
-    # Per-process cache (this function runs in pool workers): runs arrive scenario by
-    # scenario, so the last two loaded are the ones needed.
+    if path in _LOADED:
+        _LOADED.move_to_end(path)
+        return _LOADED[path]
     scenario = pickle.loads(Path(path).read_bytes())
     if not isinstance(scenario, Scenario):
         raise EvaluationError(f"{path}: not a pickled scenario")
-    return scenario
+    return _keep(path, scenario)
