@@ -23,25 +23,23 @@ import sys
 import threading
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
+# Only what checks the configs and starts the workers' fork server: the run code (the swarm,
+# the generator) is imported after that, while the server imports it too (`handler`).
 from actors.evaluation.config import DEFAULT_CONFIG, EvaluationConfig, load_evaluation_config
 from actors.evaluation.errors import EvaluationError
-from actors.evaluation.evaluate import (
-    Evaluation,
-    Plan,
-    Stopped,
-    evaluate,
-    start_workers,
-    worker_modules,
-)
-from actors.evaluation.runs import RunResult, Source
-from actors.evaluation.store import FOLDER as STORE_FOLDER
-from actors.evaluation.store import RunStore, fingerprint
-from actors.scenario import NOISE_LEVELS, load_config
+from actors.evaluation.workers import start_workers, worker_modules
 from eica_async import ComponentRegistry, ConfigError, EicaError
 from eica_async import load_config as load_swarm_config
 from eica_async.commands import non_negative, non_negative_int, positive
+
+if TYPE_CHECKING:
+    from actors.evaluation.evaluate import Evaluation, Plan
+    from actors.evaluation.runs import RunResult
+
+#: where the report folder keeps its finished runs (`store.FOLDER`)
+STORE_FOLDER = "runs"
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -83,6 +81,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 
 def _interrupt(signum: int, _frame: object) -> None:
+    from actors.evaluation.evaluate import Stopped
+
     raise Stopped(signum)
 
 
@@ -111,10 +111,12 @@ def handler(args: argparse.Namespace) -> int:
                 raise ConfigError(str(args.scenario_config), "<file>", "an existing file",
                                   "not found")
             cfg = dataclasses.replace(cfg, scenario_config=args.scenario_config.resolve())
+        start_workers(worker_modules(cfg.gaze_config))  # their imports, while we check and plan
         # the swarm checked whole (Setup's components too) before any run starts
-        registry = ComponentRegistry.with_plugins()
-        swarm = load_swarm_config(cfg.gaze_config, registry)
-        start_workers(worker_modules(swarm, registry))  # their imports, while we plan
+        load_swarm_config(cfg.gaze_config, ComponentRegistry.with_plugins())
+        from actors.evaluation.evaluate import evaluate
+        from actors.evaluation.store import RunStore, fingerprint
+
         plan = make_plan(args, cfg)
         if out.exists() and not out.is_dir():
             raise EicaError(f"--out {out}: not a directory")
@@ -216,6 +218,10 @@ MIN_DURATION_S = 5.0
 
 def make_plan(args: argparse.Namespace, cfg: EvaluationConfig) -> Plan:
     """The sources and levels the arguments ask for."""
+    from actors.evaluation.evaluate import Plan
+    from actors.evaluation.runs import Source
+    from actors.scenario import NOISE_LEVELS
+
     if getattr(args, "recordings", None):
         sources = []
         for i, f in enumerate(dict.fromkeys(args.recordings), start=1):
@@ -244,6 +250,8 @@ def make_plan(args: argparse.Namespace, cfg: EvaluationConfig) -> Plan:
 
 def _check_builtins(cfg: EvaluationConfig) -> int:
     """The protocol's reported seeds must be the built-ins' (the report lists them)."""
+    from actors.scenario import load_config
+
     seeds = tuple(b.seed for b in load_config(cfg.scenario_config).builtin)
     if tuple(sorted(seeds)) != tuple(sorted(cfg.protocol.reported_seeds)):
         raise ConfigError(cfg.file, "protocol.reported_seeds",

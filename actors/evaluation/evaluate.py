@@ -15,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import datetime
 import multiprocessing
-import multiprocessing.context
 import multiprocessing.forkserver
 import os
 import resource
@@ -47,14 +46,10 @@ from actors.evaluation.config import EvaluationConfig
 from actors.evaluation.errors import EvaluationError
 from actors.evaluation.runs import Built, RunResult, RunSpec, Source, build, execute, init_worker
 from actors.evaluation.store import RunStore, run_key, source_key
+from actors.evaluation.workers import context
 from actors.scenario import NOISE_LEVELS, Tolerances, load_config
-from eica_async import ComponentRegistry, SwarmConfig
 
 log = structlog.get_logger(__name__)
-
-#: what every worker imports: the run code (the swarm runner, the generator, the metrics)
-WORKER_MODULES = ("actors.evaluation.runs",)
-
 
 @dataclass(frozen=True, slots=True)
 class Plan:
@@ -93,30 +88,6 @@ class Stopped(KeyboardInterrupt):
     def __init__(self, signum: int) -> None:
         super().__init__(signum)
         self.signum = signum
-
-
-def worker_modules(swarm: SwarmConfig, registry: ComponentRegistry) -> tuple[str, ...]:
-    """The modules a worker imports to run ``swarm``: the run code and its actors' modules
-    (a run's config load would import these on each worker's first run)."""
-    kinds = (registry.get(spec.kind) for spec in swarm.actors)
-    return tuple(dict.fromkeys((*WORKER_MODULES,
-                                *(cls.__module__ for cls in kinds if cls is not None))))
-
-
-def _context(modules: tuple[str, ...] = WORKER_MODULES) -> multiprocessing.context.BaseContext:
-    ctx = multiprocessing.get_context("forkserver")
-    # the fork server imports these once; every worker forks with them imported (without
-    # them each worker imported them itself: ~1.5 s of CPU per worker)
-    ctx.set_forkserver_preload(list(modules))
-    return ctx
-
-
-def start_workers(modules: tuple[str, ...] = WORKER_MODULES) -> None:
-    """Start the workers' fork server now, importing ``modules``, while this process still
-    checks and plans (the imports run on another core). A server already running is kept
-    (its imports stay what they were: a worker imports anything else it needs)."""
-    _context(modules)
-    multiprocessing.forkserver.ensure_running()
 
 
 def run_specs(plan: Plan, cfg: EvaluationConfig) -> list[RunSpec]:
@@ -191,7 +162,7 @@ def evaluate(plan: Plan, cfg: EvaluationConfig, *, progress: bool = True,
         with tempfile.TemporaryDirectory(prefix="eica-evaluate-") as scratch, \
                 _progress(progress, len(need), len(specs), len(resumed), jobs) as bar:
             t0 = time.perf_counter()
-            pool = ProcessPoolExecutor(jobs, mp_context=_context(),
+            pool = ProcessPoolExecutor(jobs, mp_context=context(),
                                        initializer=init_worker, initargs=(log_level, os.getpid()))
             ahead = _Ahead(on_idle)
             try:

@@ -23,3 +23,24 @@ def test_the_command_imports_no_plotting_before_its_runs() -> None:
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=120, check=True)
     assert done.stdout.strip() == "[]"
+
+
+def test_the_command_module_leaves_the_run_code_to_after_the_workers_start() -> None:
+    """The fork server is started before the command imports the swarm and the generator
+    (docs/decisions/0176): importing the command module imports neither."""
+    code = ("import sys, actors.evaluation.cli; "
+            "print(sorted(m for m in sys.modules if m.startswith(('actors.gaze', "
+            "'actors.scenario', 'actors.evaluation.runs', 'actors.evaluation.evaluate'))))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert done.stdout.strip() == "[]"
+
+
+def test_the_package_names_load_on_use_and_evaluate_stays_the_function() -> None:
+    code = ("import sys, actors.evaluation as e, actors.evaluation.evaluate; "
+            "from actors.evaluation import evaluate, Plan; "
+            "print(callable(evaluate) and not isinstance(evaluate, type(sys)), "
+            "e.evaluate is evaluate, Plan.__module__)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert done.stdout.split() == ["True", "True", "actors.evaluation.evaluate"]
