@@ -2,10 +2,11 @@
 
 The jobs go to a process pool started with "forkserver" (workers never inherit the threads
 of this process, e.g. the progress bar's). The fork server imports what a worker needs (the
-run code and the swarm's actor modules) once, as soon as the command has checked its
-configs (`start_workers`), so the workers fork warm. The pool holds one job per worker at a
-time, chosen here: a run of a scenario already built before another build, the longest
-first; so the first runs end (and are kept) early, and the last job is a short one. The
+run code and the swarm's actor modules) once, as soon as the command has read its
+evaluation config (`workers.start_workers`), so the workers fork warm. The pool holds one
+job per worker at a time, chosen here: Fig. 3's scenario first, then a run of a scenario
+already built before another build, the longest first; so the first runs end (and are
+kept) early, Fig. 3 is drawn while the others run, and the last job is a short one. The
 wall time measured covers everything from pool start to the last result, the scenario
 generation included.
 """
