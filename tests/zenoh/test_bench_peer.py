@@ -14,11 +14,11 @@ KEYS = ("p50_us", "p99_us", "rx_cpu_us_per_msg", "startup_s", "tree_cpu_s")
 
 @pytest.mark.zenoh
 @pytest.mark.slow
-@pytest.mark.timeout(240)  # three systems started from scratch, on a busy 2-core machine
+@pytest.mark.timeout(300)  # five systems started from scratch, on a busy 2-core machine
 def test_a_tiny_run_reports_every_key_of_every_system() -> None:
     figures = peer.bench_peer(messages=20, rounds=1, warmup=5)
     assert "errors" not in figures, figures.get("errors")
-    systems = ["eica", "inproc"]
+    systems = ["eica", "inproc", *peer.FLOORS]
     if figures["dora_available"]:
         systems.append("dora")
     else:
@@ -32,7 +32,10 @@ def test_a_tiny_run_reports_every_key_of_every_system() -> None:
         assert all(len(v) == 1 for v in rounds.values())
         # the receiver measured exactly what it was asked to, after the warm-up
         assert figures[f"{system}_late_runs"][0]["late"] <= 20
-    assert figures["eica_p50_us"] <= figures["eica_p99_us"]
+    for system in ("eica", *peer.FLOORS):
+        assert figures[f"{system}_p50_us"] <= figures[f"{system}_p99_us"]
+    if figures["dora_available"]:
+        assert all(f"ratio_{s}_p50_us" in figures for s in peer.FLOORS)
 
 
 def test_the_receiver_ends_the_run_with_its_figures() -> None:

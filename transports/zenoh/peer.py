@@ -17,6 +17,14 @@ figure that needs the bench's own clock: each node's user code notes
 ``time.monotonic()`` when it first runs, and the bench compares the latest with the
 moment it spawned the command.
 
+Two floors run alongside: the same pipeline in plain zenoh-python, no eica (a router and
+two peer processes, as ``eica launch --router`` starts them, with eica's default-QoS put
+settings and receive workers). ``zraw``: a sender thread, and the receiver's work done in
+zenoh-python's subscriber callback (what zenoh-python itself gives). ``zloop``: an asyncio
+loop at each end (the sender on a loop timer; the callback hands each sample to the loop
+through an eventfd and a task wakes for it): what an asyncio runtime on zenoh-python
+starts from.
+
 Figures per system: p50/p99 latency (us), the receiver process's CPU per measured
 message (us; in one process that CPU includes the sender's), start-up (s), and the
 CPU of the whole process tree (s: every process the command started, waited for).
@@ -48,7 +56,9 @@ MESSAGES = 2800
 WARMUP = 250     # 0.5 s of messages, unmeasured: links and the receivers settle
 ROUNDS = 3
 PAD = 24          # payload bytes beyond the fields: an encoded ping is 92 bytes
-SYSTEMS = ("eica", "inproc", "dora")
+SYSTEMS = ("eica", "inproc", "dora", "zraw", "zloop")
+#: the floors: the same pipeline in plain zenoh-python, no eica (see ``_RAW_NODE``)
+FLOORS = ("zraw", "zloop")
 _ROUND_TIMEOUT_S = 120.0
 
 
@@ -404,6 +414,164 @@ def run_dora(workdir: Path, messages: int, warmup: int,
     return _to_run(json.loads(out_file.read_text(encoding="utf-8")), spawned, wall, cpu)
 
 
+# --- the floors: plain zenoh-python ---------------------------------------------------
+_RAW_NODE = '''\
+import asyncio, collections, json, os, sys, threading, time
+import msgpack, zenoh
+ROLE, PORT, LOOP = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "loop"
+RATE, PAD, MESSAGES, WARMUP, OUT = {rate}, {pad}, {messages}, {warmup}, {out!r}
+
+
+def config(mode):
+    c = zenoh.Config()
+    entries = {{"mode": mode, "scouting/multicast/enabled": False}}
+    if mode == "router":
+        entries.update({{"listen/endpoints": [f"tcp/127.0.0.1:{{PORT}}"], "scouting/delay": 0}})
+    else:
+        entries.update({{"connect/endpoints": [f"tcp/127.0.0.1:{{PORT}}"],
+                        "listen/endpoints": ["tcp/127.0.0.1:0"], "scouting/delay": 250,
+                        "connect/retry": {{"period_init_ms": 20, "period_max_ms": 1000,
+                                          "period_increase_factor": 1.5}}}})
+    for k, v in entries.items():
+        c.insert_json5(k, json.dumps(v))
+    return c
+
+
+def sender(session):
+    pub = session.declare_publisher("peer/ping", priority=zenoh.Priority.DATA, express=False,
+                                    congestion_control=zenoh.CongestionControl.BLOCK)
+    here = threading.Event()
+    sub = session.liveliness().declare_subscriber(
+        "peer/receiver", lambda s: here.set(), history=True)
+    here.wait(60)
+    pad, period, sent = b"x" * PAD, 1.0 / RATE, 0
+
+    def send():
+        nonlocal sent
+        sent += 1
+        pub.put(msgpack.packb([sent, time.perf_counter_ns(), STARTED, pad]))
+
+    if LOOP:  # a 500 Hz task on asyncio's timer, as an actor's ticks
+        async def main():
+            loop = asyncio.get_running_loop()
+            t = loop.time()
+            while True:
+                t += period
+                fut = loop.create_future()
+                loop.call_at(t, fut.set_result, None)
+                await fut
+                send()
+        asyncio.run(main())
+    t = time.monotonic()
+    while True:
+        t += period
+        time.sleep(max(0.0, t - time.monotonic()))
+        send()
+
+
+def receiver(session):
+    lat, seqs, state, done = [], [], {{"cpu0": 0.0, "sender": float("nan")}}, threading.Event()
+
+    def note(payload):
+        now = time.perf_counter_ns()
+        seq, stamp, state["sender"], _ = msgpack.unpackb(payload)
+        if done.is_set():
+            return
+        if seq <= WARMUP:
+            state["cpu0"] = time.process_time()
+            return
+        lat.append(round((now - stamp) / 1e3, 1))
+        seqs.append(seq)
+        if len(lat) >= MESSAGES:
+            state["cpu"] = time.process_time() - state["cpu0"]
+            done.set()
+
+    if LOOP:
+        async def main():
+            loop = asyncio.get_running_loop()
+            queue, efd = collections.deque(), os.eventfd(0, os.EFD_NONBLOCK)
+            woken, pending = asyncio.Event(), [False]
+
+            def on_sample(sample):  # zenoh-python's callback thread
+                queue.append(sample.payload.to_bytes())
+                if not pending[0]:
+                    pending[0] = True
+                    os.eventfd_write(efd, 1)
+
+            def on_wake():
+                try:
+                    os.eventfd_read(efd)
+                except BlockingIOError:
+                    pass
+                pending[0] = False
+                woken.set()
+
+            loop.add_reader(efd, on_wake)
+            sub = session.declare_subscriber("peer/ping", on_sample)
+            token = session.liveliness().declare_token("peer/receiver")
+            while not done.is_set():
+                await woken.wait()
+                woken.clear()
+                while queue:
+                    note(queue.popleft())
+        asyncio.run(main())
+    else:
+        sub = session.declare_subscriber("peer/ping", lambda s: note(s.payload.to_bytes()))
+        token = session.liveliness().declare_token("peer/receiver")
+        done.wait()
+    with open(OUT, "w") as fh:
+        json.dump({{"latencies_us": lat, "seqs": seqs, "rx_cpu_s": state["cpu"],
+                   "started": [STARTED, state["sender"]]}}, fh)
+    os._exit(0)
+
+
+session = zenoh.open(config("router" if ROLE == "router" else "peer"))
+STARTED = time.monotonic()  # start-up: the session is open, the user's code runs
+if ROLE == "router":
+    threading.Event().wait()
+sender(session) if ROLE == "sender" else receiver(session)
+'''
+
+_RAW_LAUNCH = '''\
+import subprocess, sys
+node, port, mode, limit = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
+procs = [subprocess.Popen([sys.executable, node, role, port, mode])
+         for role in ("router", "receiver", "sender")]
+try:
+    code = procs[1].wait(limit)
+finally:
+    for p in procs:
+        if p.poll() is None:
+            p.kill()
+        p.wait()
+sys.exit(code)
+'''
+
+
+def run_floor(workdir: Path, messages: int, warmup: int, *, loop: bool,
+              env: dict[str, str] | None = None) -> Run:
+    """One round of a floor in plain zenoh-python; ``loop``: an asyncio loop at both ends."""
+    from .transport import ZENOH_RUNTIME_DEFAULT
+
+    flow = workdir / "floor"
+    flow.mkdir(exist_ok=True)
+    out_file = flow / "result.json"
+    out_file.unlink(missing_ok=True)
+    node = flow / "node.py"
+    node.write_text(_RAW_NODE.format(rate=RATE_HZ, pad=_dora_pad(), messages=messages,
+                                     warmup=warmup, out=str(out_file)), encoding="utf-8")
+    (flow / "launch.py").write_text(_RAW_LAUNCH, encoding="utf-8")
+    env = dict(os.environ if env is None else env)
+    env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)  # eica's receive workers
+    limit = messages / RATE_HZ + 60.0
+    argv = [sys.executable, str(flow / "launch.py"), str(node), str(_free_port()),
+            "loop" if loop else "thread", f"{limit:.0f}"]
+    _out, spawned, wall, cpu = _run_command(argv, flow, limit + 30.0, env)
+    if not out_file.exists():
+        raise RuntimeError("the zenoh-python receiver wrote no result")
+    return _to_run(json.loads(out_file.read_text(encoding="utf-8")), spawned, wall, cpu)
+
+
 # --- the bench ---------------------------------------------------------------------------
 def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WARMUP,
                systems: tuple[str, ...] = SYSTEMS, bytecode: bool = True) -> dict[str, Any]:
@@ -415,6 +583,8 @@ def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WAR
         "eica": lambda d: run_eica(d, messages, warmup, inproc=False, env=env),
         "inproc": lambda d: run_eica(d, messages, warmup, inproc=True, env=env),
         "dora": lambda d: run_dora(d, messages, warmup, env=env),
+        "zraw": lambda d: run_floor(d, messages, warmup, loop=False, env=env),
+        "zloop": lambda d: run_floor(d, messages, warmup, loop=True, env=env),
     }
     active = [s for s in systems if s != "dora" or why_not_dora is None]
     runs: dict[str, list[Run]] = {s: [] for s in active}
@@ -472,6 +642,8 @@ def _late_runs(lat: list[float], factor: float = 4.0) -> dict[str, int]:
 
 def _ratios(f: dict[str, Any]) -> None:
     for k in ("p50_us", "p99_us", "rx_cpu_us_per_msg", "startup_s", "tree_cpu_s"):
-        e, d = f.get(f"eica_{k}"), f.get(f"dora_{k}")
-        if e is not None and d:
-            f[f"ratio_{k}"] = round(e / d, 3)
+        d = f.get(f"dora_{k}")
+        for system, prefix in (("eica", "ratio"), *((x, f"ratio_{x}") for x in FLOORS)):
+            e = f.get(f"{system}_{k}")
+            if e is not None and d:
+                f[f"{prefix}_{k}"] = round(e / d, 3)
