@@ -537,3 +537,14 @@ def mcap_scan(data: bytes, decompress: Callable[[str, bytes, int], bytes], encod
     uncompressed_size)`` unpacks a compressed chunk; what it raises comes back as raised.
     A message on a channel no record defines, a record running past its end, a CRC that
     fails: ``McapScanError``."""
+
+# --- the codec's ndarray ext (eica_async/_core/codec.py) ----------------------------------
+class NdarrayExt:
+    """msgspec's ``ext_hook`` for ext ``code`` (``[dtype, shape, bytes]``): the array, made
+    on a bytearray of its own. A payload over ``max_bytes``, another ext code, or what
+    ``header`` (the general reader), ``dtype_of`` or numpy refuse: ``error``."""
+
+    def __init__(self, code: int, max_bytes: int, error: type[Exception],
+                 header: Callable[[memoryview], tuple[str, tuple[int, ...], bytearray]],
+                 dtype_of: Callable[[str], Any]) -> None: ...
+    def __call__(self, code: int, data: memoryview) -> Any: ...

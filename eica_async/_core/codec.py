@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import msgspec
 
+from .._native import NdarrayExt
 from .errors import CodecError, MessageTooLarge, UnknownMessageType
 from .logs import get_logger
 from .messages import VERSION_FIELD, Message, MessageRegistry
@@ -56,6 +57,9 @@ class Codec:
         self._revision = -1  # the registry's revision the decoder was made for
         self._types: frozenset[type[Message]] = frozenset()  # what the decoder holds
         self._full = False  # it holds the types with arrays too (numpy is imported)
+        # the arrays' ext hook (native: two arrays a marker frame, 460 frames a second)
+        self._decode_ext = NdarrayExt(NDARRAY_EXT, limits.max_array_bytes, CodecError,
+                                      _decode_ext_header, _dtype)
 
     # --- encoding ------------------------------------------------------------
     def encode(self, msg: Message) -> bytes:
@@ -136,19 +140,6 @@ class Codec:
             return CodecError(
                 f"{type_id}: version {raw.get(VERSION_FIELD)!r}, expected {cls.version}")
         return CodecError(f"{type_id}: {exc}")
-
-    def _decode_ext(self, code: int, data: memoryview) -> Any:
-        if code != NDARRAY_EXT:
-            raise CodecError(f"unknown ext type {code}")
-        if len(data) > self.limits.max_array_bytes:
-            raise CodecError(f"an array of {len(data)} bytes > {self.limits.max_array_bytes}")
-        try:
-            dtype, shape, buf = _decode_ext_header(data)
-            return _numpy().frombuffer(buf, _dtype(dtype)).reshape(shape)
-        except CodecError:
-            raise
-        except Exception as exc:
-            raise CodecError(f"bad ndarray ext: {exc}") from exc
 
 
 class _NoMessage(msgspec.Struct, tag_field="_t", tag="", forbid_unknown_fields=True):

@@ -6,6 +6,7 @@
 //! Nothing here may panic across the FFI boundary: wrappers return `PyResult`.
 
 pub mod attention;
+pub mod codec;
 pub mod crc16;
 pub mod dynamixel;
 pub mod gazemap;
@@ -22,6 +23,8 @@ pub mod speech;
 mod py;
 #[cfg(feature = "python")]
 mod py_bus;
+#[cfg(feature = "python")]
+mod py_codec;
 #[cfg(feature = "python")]
 mod py_gaze;
 #[cfg(feature = "python")]

@@ -25,5 +25,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     crate::py_gaze::register(m)?;
     crate::py_safety::register(m)?;
     crate::py_mcap::register(m)?;
+    crate::py_codec::register(m)?;
     Ok(())
 }
