@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import gc
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -149,35 +150,68 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
     ``eica/<robot>/clock/replay`` for the other groups' ``eica node --follow-clock``.
     """
     codec = _codec()
-    entries, meta = read_entries(path)
-    if meta.get("outcome") == "failed":
-        log.warning("recording.failed_run", file=str(path),
-                    hint="the recorded run ended in an error; its outputs stop there")
-    patterns = input_patterns(config, categories)
-    keys = InputKeys(patterns)
-    recorded_in: list[Entry] = []
-    recorded_out: list[Entry] = []
-    for e in entries:
-        (recorded_in if e.key in keys else recorded_out).append(e)
-    # Only the inputs are decoded: outputs are compared as bytes (MCAP's CRCs check them).
-    inputs = [(e.t_ns, e.key, m) for e, m in decode_entries(recorded_in, codec, str(path))]
-    if not inputs:
-        raise RecordingError(f"{path}: no messages on the input topics {patterns}")
-    cfg = replay_config(config, registry, inputs)
-    clock = None if virtual else FollowedClock(speed)
-    node = make_node(cfg, virtual=virtual, registry=registry, clock=clock,
-                     group=None if virtual else group)
-    duration = float(meta["duration_s"])
-    if virtual or group is None:
-        collector = Collector(node.transport, node.clock, codec, skip=keys)
-        await node.run(duration)
-    else:
-        collector = await _run_followed(node, codec, speed, duration, clock_period_s, keys)
-    collector.close()
+    with _kept_out_of_collections() as made:
+        entries, meta = read_entries(path)
+        if meta.get("outcome") == "failed":
+            log.warning("recording.failed_run", file=str(path),
+                        hint="the recorded run ended in an error; its outputs stop there")
+        patterns = input_patterns(config, categories)
+        keys = InputKeys(patterns)
+        recorded_in: list[Entry] = []
+        recorded_out: list[Entry] = []
+        for e in entries:
+            (recorded_in if e.key in keys else recorded_out).append(e)
+        # Only the inputs are decoded: outputs are compared as bytes (MCAP's CRCs check them).
+        inputs = [(e.t_ns, e.key, m) for e, m in decode_entries(recorded_in, codec, str(path))]
+        if not inputs:
+            raise RecordingError(f"{path}: no messages on the input topics {patterns}")
+        del entries
+        made()
+        cfg = replay_config(config, registry, inputs)
+        clock = None if virtual else FollowedClock(speed)
+        node = make_node(cfg, virtual=virtual, registry=registry, clock=clock,
+                         group=None if virtual else group)
+        duration = float(meta["duration_s"])
+        if virtual or group is None:
+            collector = Collector(node.transport, node.clock, codec, skip=keys)
+            await node.run(duration)
+        else:
+            collector = await _run_followed(node, codec, speed, duration, clock_period_s, keys)
+        collector.close()
     # a recording of this codec's own bytes needs no re-encoding (most of the outputs' cost)
     if meta.get("payloads") != PAYLOADS:
         recorded_out = canonical(recorded_out, codec)
     return Replayed(recorded_out, collector.entries, len(inputs), duration, meta)
+
+
+@contextlib.contextmanager
+def _kept_out_of_collections() -> Iterator[Callable[[], None]]:
+    """The recording a replay holds (its entries and decoded inputs: tens of thousands of
+    objects that live as long as the replay and hold no cycles) out of the cycle
+    collector's walks: made with the collector paused, frozen (``gc.freeze``) when
+    ``made()`` is called, the collector back on then, and thawed at the end. Walking them
+    was a seventh of a gaze replay (decision 0209). A process that froze objects of its own
+    (a node's start-up) is left as it is: thawing would thaw those too."""
+    was = gc.isenabled()
+    own = gc.get_freeze_count() == 0
+    frozen = False
+
+    def made() -> None:
+        nonlocal frozen
+        if own and not frozen:
+            gc.freeze()
+            frozen = True
+        if was:
+            gc.enable()
+
+    gc.disable()
+    try:
+        yield made
+    finally:
+        if frozen:
+            gc.unfreeze()
+        if was:
+            gc.enable()
 
 
 def canonical(entries: list[Entry], codec: Codec) -> list[Entry]:
