@@ -188,10 +188,12 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
 def _kept_out_of_collections() -> Iterator[Callable[[], None]]:
     """The recording a replay holds (its entries and decoded inputs: tens of thousands of
     objects that live as long as the replay and hold no cycles) out of the cycle
-    collector's walks: made with the collector paused, frozen (``gc.freeze``) when
-    ``made()`` is called, the collector back on then, and thawed at the end. Walking them
-    was a seventh of a gaze replay (decision 0209). A process that froze objects of its own
-    (a node's start-up) is left as it is: thawing would thaw those too."""
+    collector's walks: made with the collector paused, and when ``made()`` is called
+    everything alive then (the recording and the process's heap before it) frozen
+    (``gc.freeze``) and the collector back on; thawed at the end. Frozen objects are still
+    freed by their counts. Walking them was a seventh of a gaze replay (decision 0209). A
+    process that froze objects of its own (a node's start-up) is left as it is: thawing
+    would thaw those too."""
     was = gc.isenabled()
     own = gc.get_freeze_count() == 0
     frozen = False
