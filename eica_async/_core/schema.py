@@ -21,11 +21,17 @@ from .paths import ConfigPath, FileOrName, resolve, resolve_file_or_name
 
 T = TypeVar("T")
 
+#: each params class's resolved field types: resolving them evaluates every annotation's
+#: string (a compile each), and every node start builds the same classes again
+_HINTS: dict[type, dict[str, Any]] = {}
+
 
 def build(cls: type[T], data: Any, file: str, path: str) -> T:
     if not isinstance(data, Mapping):
         raise ConfigError(file, path or "<top>", "a table", type(data).__name__)
-    hints = typing.get_type_hints(cls)
+    hints = _HINTS.get(cls)
+    if hints is None:
+        hints = _HINTS[cls] = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(data) - set(fields))
     if unknown:
