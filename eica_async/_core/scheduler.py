@@ -23,6 +23,7 @@ import functools
 import heapq
 import math
 from abc import ABC, abstractmethod
+from collections import deque
 from collections.abc import Awaitable, Callable
 from typing import TYPE_CHECKING
 
@@ -95,11 +96,18 @@ class Scheduler(ABC):
 
 
 class VirtualScheduler(Scheduler):
+    """Steps in (deadline, insertion) order. Many actors share a deadline (one grid per rate,
+    one ``now`` for every wake), so the queue is one FIFO bucket per distinct deadline and a
+    heap of the deadlines themselves: a bucket's insertion order is the tie-break, and the
+    heap compares plain floats, never tuples."""
+
     def __init__(self, clock: VirtualClock, failed: FailureFn) -> None:
         super().__init__(clock, failed)
         self.vclock = clock
-        self._heap: list[tuple[float, int, int, Handle]] = []
-        self._seq = 0
+        #: the distinct deadlines queued, a heap; each has its bucket in ``_buckets``
+        self._deadlines: list[float] = []
+        #: deadline -> its entries ``(generation or _WAKE, handle)`` in insertion order
+        self._buckets: dict[float, deque[tuple[int, Handle]]] = {}
         self.steps = 0
         #: work queued by control messages (runtime creation) that must start before the next step
         self.pending: list[object] = []
@@ -108,8 +116,7 @@ class VirtualScheduler(Scheduler):
         self.stopped = False
 
     def _push(self, when: float, gen: int, h: Handle) -> None:
-        self._seq += 1
-        heapq.heappush(self._heap, (when, self._seq, gen, h))
+        self._bucket(when).append((gen, h))
 
     def reschedule(self, h: Handle) -> None:
         if h.ticking.period() is not None:
@@ -118,8 +125,12 @@ class VirtualScheduler(Scheduler):
     def wake(self, h: Handle) -> None:
         if not h.wake_pending:
             h.wake_pending = True
-            self._seq += 1
-            heapq.heappush(self._heap, (self.vclock._now, self._seq, _WAKE, h))
+            now = self.vclock._now
+            bucket = self._buckets.get(now)
+            if bucket is None:  # ``_bucket`` written out: wakes come as often as steps
+                bucket = self._buckets[now] = deque()
+                heapq.heappush(self._deadlines, now)
+            bucket.append((_WAKE, h))
 
     async def drive(self, h: Handle) -> None:
         self.reschedule(h)
@@ -127,17 +138,23 @@ class VirtualScheduler(Scheduler):
 
     async def run(self, until: float = math.inf) -> None:
         """Serve deadlines before ``until`` (virtual seconds); returns when none is left."""
-        heap, pop, push, clock = self._heap, heapq.heappop, heapq.heappush, self.vclock
+        deadlines, buckets, clock = self._deadlines, self._buckets, self.vclock
+        pop, push = heapq.heappop, heapq.heappush
         step = self._step
-        while heap and not self.stopped:
+        while deadlines and not self.stopped:
             if self.pending and self.start_pending is not None:
                 await self.start_pending()
-            when, _, gen, h = pop(heap)
+            when = deadlines[0]
+            bucket = buckets[when]
+            gen, h = bucket.popleft()
+            if not bucket:  # its last entry: the deadline leaves the queue
+                pop(deadlines)
+                del buckets[when]
             t = h.ticking
             if h.is_dropped or (gen != _WAKE and gen != t.generation):
                 continue
             if when >= until:  # [start, until): a run of S seconds serves S * rate ticks
-                push(heap, (when, 0, gen, h))
+                self._bucket(when).appendleft((gen, h))  # first again at its deadline
                 break
             clock._now = when
             periodic = gen != _WAKE
@@ -156,8 +173,12 @@ class VirtualScheduler(Scheduler):
                 if periodic and t.generation == gen:  # else a change in the step rescheduled
                     t.after_step(when, clock._now)
                     if t.period_s is not None:
-                        self._seq += 1
-                        push(heap, (t.next_deadline, self._seq, gen, h))
+                        nxt = t.next_deadline
+                        later = buckets.get(nxt)
+                        if later is None:
+                            later = buckets[nxt] = deque()
+                            push(deadlines, nxt)
+                        later.append((gen, h))
                 elif periodic:
                     t.ticks += 1
             self.steps += 1
@@ -165,6 +186,14 @@ class VirtualScheduler(Scheduler):
                 await anyio.lowlevel.checkpoint()  # let signal handlers and hand-offs run
         if not self.stopped:
             clock.advance_to(until if math.isfinite(until) else clock.now())
+
+    def _bucket(self, when: float) -> deque[tuple[int, Handle]]:
+        """The bucket of deadline ``when``, made (and the deadline queued) if none."""
+        bucket = self._buckets.get(when)
+        if bucket is None:
+            bucket = self._buckets[when] = deque()
+            heapq.heappush(self._deadlines, when)
+        return bucket
 
 
 class RealScheduler(Scheduler):
