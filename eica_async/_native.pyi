@@ -447,6 +447,27 @@ def arc_focus(position: _Vec3, head: _Vec3, est: _Vec3, targets: list[_Vec3],
     (-1, NaN) for none or a degenerate arc (parallel, zero-length or non-finite directions);
     a scene point at ``position`` or not finite is skipped."""
 
+def pointed_part(tips: list[_Vec3], parts: list[_Vec3], radius: float, /) -> int:
+    """The index of the part of ``parts`` m an index tip of ``tips`` m is within ``radius``
+    m of (the nearest, the last of equals), -1 for none."""
+
+def attended_focus(position: _Vec3, est: _Vec3, targets: list[_Vec3], n_parts: int,
+                   pointed: int, head: _Vec3 | None, hand_tolerance: float,
+                   arc_search: bool, snap: bool, angular_tolerance: float,
+                   fallback_distance: float, min_depth: float, /
+                   ) -> tuple[_Vec3, int, float]:
+    """``actors.gaze.attention.attended_focus``: (point m, target index or -1, angle rad or
+    NaN). ``ValueError`` for ``n_parts`` over ``len(targets)``."""
+
+def attention_focus(frames: Iterable[_Frame], left: int, right: int, targets: list[_Vec3],
+                    n_parts: int, position: _Vec3, est: _Vec3, head: _Vec3 | None,
+                    radius: float, hand_tolerance: float, arc_search: bool, snap: bool,
+                    angular_tolerance: float, fallback_distance: float, min_depth: float, /
+                    ) -> tuple[int, _Vec3, int, float]:
+    """Gaze-Map's attended focus in one call: ``index_tips(frames, left, right)``, the part
+    of ``targets[:n_parts]`` they point at (``pointed_part`` within ``radius``), then
+    ``attended_focus`` with it: (pointed or -1, point m, target or -1, angle rad or NaN)."""
+
 class ScenePoints:
     """Gaze-Map's scene points (native/src/scene.rs): markers ``first .. first + count`` of
     each frame, each averaged with time constant ``smoothing_s`` s (0 or less: the newest

@@ -212,14 +212,9 @@ def index_tips(frames: list[MarkerFrame]) -> list[Vec]:
 
 
 def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
-    """The index of the part an index tip is within `radius` of (the nearest), -1 for none."""
-    best, best_d = -1, radius
-    for tx, ty, tz in tips:
-        for k, (x, y, z) in enumerate(parts):
-            d = math.sqrt((tx - x) ** 2 + (ty - y) ** 2 + (tz - z) ** 2)
-            if d <= best_d:
-                best, best_d = k, d
-    return best
+    """The index of the part an index tip is within `radius` of (the nearest), -1 for none
+    (native/src/attention.rs)."""
+    return _native.pointed_part(tips, parts, radius)
 
 
 def attended_focus(position: Any, direction: Any, targets: Any, n_parts: int,
@@ -237,38 +232,15 @@ def attended_focus(position: Any, direction: Any, targets: Any, n_parts: int,
 def attended_focus_floats(position: Any, direction: Any, targets: Any, n_parts: int,
                           pointed: int, params: AttentionParams, focus_params: Any,
                           head: Any = None) -> tuple[Vec, int, float]:
-    """`attended_focus` as (point, target, angle), the point 3 plain floats: Gaze-Map's
-    step hands it on as it is (the map and the message take floats)."""
+    """`attended_focus` as (point, target, angle), the point 3 plain floats (the native
+    core's, native/src/attention.rs)."""
     est = (float(direction[0]), float(direction[1]), float(direction[2]))
-    pos = _point3(position, "position")
     rows = _rows3(targets)
-    point, target, angle = _native.gaze_focus(
-        pos, est, rows, focus_params.angular_tolerance, focus_params.fallback_distance,
-        focus_params.min_depth)
-    if target < 0 and params.arc_search and head is not None and rows:
-        k, d = _native.arc_focus(pos, _vec3(head, "head"), est, rows,
-                                 focus_params.angular_tolerance)
-        if k >= 0:
-            point, target, angle = rows[k], k, d
-    if pointed < 0 or pointed >= n_parts or target == pointed:
-        return _snapped(point, target, angle, rows) if params.snap else (point, target, angle)
-    px, py, pz = pos
-    x, y, z = rows[pointed]
-    rx, ry, rz = x - px, y - py, z - pz
-    r = math.sqrt(rx * rx + ry * ry + rz * rz)
-    depth = rx * est[0] + ry * est[1] + rz * est[2]
-    if r == 0.0 or depth <= 0.0:
-        return point, target, angle
-    ang = math.acos(min(1.0, depth / r))
-    if ang > params.hand_tolerance:
-        return _snapped(point, target, angle, rows) if params.snap else (point, target, angle)
-    return (x, y, z), pointed, ang
-
-
-def _snapped(point: Vec, target: int, angle: float, rows: list[Vec]
-             ) -> tuple[Vec, int, float]:
-    """The focus moved onto the scene point it is on (unchanged when on none)."""
-    return (point, target, angle) if target < 0 else (rows[target], target, angle)
+    return _native.attended_focus(
+        _point3(position, "position"), est, rows, min(max(n_parts, 0), len(rows)), pointed,
+        _vec3(head, "head") if params.arc_search and head is not None else None,
+        params.hand_tolerance, params.arc_search, params.snap,
+        focus_params.angular_tolerance, focus_params.fallback_distance, focus_params.min_depth)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -291,26 +263,32 @@ class AttentionMapProcess(GazeMapProcess):
         self._tips = self.stream(MARKERS, maxsize=64) if p.attention.average_tips else None
 
     def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
-              targets: Any) -> GazeFocus:
+              targets: list[Vec3]) -> tuple[Vec, int, float]:
         """The focus along the inferred line of sight (a pointed-at part may settle it); the
-        estimate goes out as ``percept/human_gaze``."""
+        estimate goes out as ``percept/human_gaze``. The index tips, the part they point
+        at and the focus are one native call (``_native.attention_focus``)."""
         p: AttentionMapParams = self.params
+        a, f = p.attention, p.focus
         noise = self._noise.value
         ratio = noise.values.get("ratio", 1.0) if noise is not None else 1.0
         est = self.inference.step_floats(now, human.direction, ratio)
-        pointed = -1
-        if p.attention.enabled:
-            frames = self._tips.drain() if self._tips is not None else []
-            pointed = pointed_part(index_tips(frames or [frame]), parts,
-                                   p.attention.hand_radius)
+        frames: list[MarkerFrame] = []
+        if a.enabled:
+            frames = (self._tips.drain() if self._tips is not None else []) or [frame]
+        try:
+            pointed, point, target, angle = _native.attention_focus(
+                frames, L_INDEX, R_INDEX, targets, len(parts), human.position, est,
+                human.direction, a.hand_radius, a.hand_tolerance, a.arc_search, a.snap,
+                f.angular_tolerance, f.fallback_distance, f.min_depth)
+        except (TypeError, ValueError) as exc:  # a frame's arrays, a pose not 3 floats
+            raise GazeInputError(str(exc)) from None
         if pointed >= 0:
             (x, y, z), (hx, hy, hz) = parts[pointed], human.position
             self.inference.evidence(now, human.direction, _unit3(x - hx, y - hy, z - hz))
         x, y, z = est
         if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
             self.ctx.bus.publish(self._gaze_key, HeadPose(self.now, human.position, est, True))
-        return attended_focus(human.position, est, targets, len(parts), pointed,
-                              p.attention, p.focus, human.direction)
+        return point, target, angle
 
 
 def _unit3(x: float, y: float, z: float) -> Vec:

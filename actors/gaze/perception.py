@@ -20,7 +20,7 @@ from eica_async import native as _native
 from ._arrays import as_float
 from .confirming import NodDetector, NodParams
 from .errors import GazeInputError, require
-from .gazefocus import GazeFocus, GazeFocusParams, gaze_focus
+from .gazefocus import GazeFocusParams, gaze_focus
 from .gazemap import GazeMap, GazeMapParams
 from .headpose import HeadFitParams
 from .messages import (
@@ -56,7 +56,6 @@ from .topics import (
 HEAD = slice(0, 8)        # the 8 head markers lead the marker axis
 PARTS = slice(22, 28)     # the 6 scene markers close it (buttons, knob, LCD, LCD-knob)
 ROBOT_PLACE = -2          # GazeMapState.most_recent when the human's last fixation is the robot
-_NO_TARGETS = np.zeros((0, 3))
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -325,28 +324,28 @@ class GazeMapProcess(Process):
         robot = self._robot.value
         robot_index = len(parts)
         # the robot's own head is a place the human looks at, too
-        targets: Any = [*parts, robot.position] if robot is not None else (
-            parts or _NO_TARGETS)
-        focus = self.focus(now, human, frame, parts, targets)
+        targets = [*parts, robot.position] if robot is not None else parts
+        point, target, _ = self.focus(now, human, frame, parts, targets)
         noise = self._noise.value
         if noise is not None and self.params.spread_with_noise:
             ratio = noise.values.get("ratio", 1.0)
             self.map.spread_scale = ratio if math.isfinite(ratio) else 1.0
         # [choice] looks at the robot are eye contact, not attention to a place: they do not
         # enter the map (else Look-At-Human's "all modes weak" would never hold).
-        at_robot = robot is not None and focus.target == robot_index
-        x, y, z = focus.point.tolist()
-        point = (x, y, z)  # the map and the message take plain floats
+        at_robot = robot is not None and target == robot_index
         self.map.step(None if at_robot else point, now)
         self._at_robot_steps = self._at_robot_steps + 1 if at_robot else 0
-        self.ctx.bus.publish(self._key, self._state(point, at_robot, focus.target))
+        self.ctx.bus.publish(self._key, self._state(point, at_robot, target))
 
     def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
-              targets: Any) -> GazeFocus:
-        """Where the human looks this step: the line-of-sight source. Here the head's own
-        line of sight (the paper's assumption); a subclass supplies another (an inferred
-        one, actors/gaze/attention.py). ``targets`` are ``parts`` then the robot's head."""
-        return gaze_focus(human.position, human.direction, targets, self.params.focus)
+              targets: list[Vec3]) -> tuple[Vec3, int, float]:
+        """Where the human looks this step, as (point, target or -1, angle): the
+        line-of-sight source. Here the head's own line of sight (the paper's assumption); a
+        subclass supplies another (an inferred one, actors/gaze/attention.py). ``targets``
+        are ``parts`` then the robot's head."""
+        f = gaze_focus(human.position, human.direction, targets, self.params.focus)
+        x, y, z = f.point.tolist()
+        return (x, y, z), f.target, f.angle
 
     def _parts(self, frame: MarkerFrame, now: float) -> list[Vec3]:
         """The scene markers seen so far, averaged over ``scene_smoothing_s``; rows never seen

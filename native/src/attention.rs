@@ -7,6 +7,7 @@
 //! gives the same bits as the plain-Python version kept as the test oracle
 //! (`tests/gaze/oracle_attention.py`).
 
+use crate::gazemap::{gaze_focus, Focus, FocusParams};
 use crate::pyfloat::{py_max, py_min};
 use std::collections::VecDeque;
 
@@ -278,6 +279,87 @@ pub fn arc_focus(
     best.map(|k| (k, best_d))
 }
 
+/// The part (index into `parts`) an index tip of `tips` is within `radius` m of: the
+/// nearest, the last of equals; None for none (a NaN distance is never near).
+pub fn pointed_part(tips: &[V3], parts: &[V3], radius: f64) -> Option<usize> {
+    let (mut best, mut best_d) = (None, radius);
+    for t in tips {
+        for (k, p) in parts.iter().enumerate() {
+            let (dx, dy, dz) = (t[0] - p[0], t[1] - p[1], t[2] - p[2]);
+            let d = (dx * dx + dy * dy + dz * dz).sqrt();
+            if d <= best_d {
+                (best, best_d) = (Some(k), d);
+            }
+        }
+    }
+    best
+}
+
+/// How the hands and the arc settle the attended focus (`AttentionParams`'s say).
+pub struct HandParams {
+    /// rad: a pointed-at part this close to the estimate is the one looked at
+    pub hand_tolerance: f64,
+    /// a focus on nothing becomes the target nearest the arc from `head` to the estimate
+    pub arc_search: bool,
+    /// a focus on a target is that target itself
+    pub snap: bool,
+}
+
+/// The gaze focus along the estimate `est` (any length) from `position` among `targets`:
+/// with `arc_search` and the head's line of sight `head`, a focus on nothing becomes the
+/// target nearest the arc; then the part `pointed` at by a hand (an index into `targets`
+/// among the machine's parts, not the robot's head), within `hand_tolerance` of the
+/// estimate, wins; with `snap` a focus on a target is the target itself.
+pub fn attended_focus(
+    position: &V3,
+    est: &V3,
+    targets: &[V3],
+    pointed: Option<usize>,
+    head: Option<&V3>,
+    hand: &HandParams,
+    focus: &FocusParams,
+) -> Focus {
+    let mut f = gaze_focus(*position, *est, targets, focus);
+    if f.target.is_none() && hand.arc_search && !targets.is_empty() {
+        if let Some((k, d)) =
+            head.and_then(|h| arc_focus(position, h, est, targets, focus.angular_tolerance))
+        {
+            f = Focus {
+                point: targets[k],
+                target: Some(k),
+                angle: d,
+            };
+        }
+    }
+    let snapped = |f: Focus| match f.target {
+        Some(k) if hand.snap => Focus {
+            point: targets[k],
+            ..f
+        },
+        _ => f,
+    };
+    let k = match pointed {
+        Some(k) if f.target != Some(k) => k,
+        _ => return snapped(f),
+    };
+    let t = targets[k];
+    let (rx, ry, rz) = (t[0] - position[0], t[1] - position[1], t[2] - position[2]);
+    let r = (rx * rx + ry * ry + rz * rz).sqrt();
+    let depth = rx * est[0] + ry * est[1] + rz * est[2];
+    if r == 0.0 || depth <= 0.0 {
+        return f; // no angle to the part: the focus as found, not snapped
+    }
+    let ang = py_min(1.0, depth / r).acos();
+    if ang > hand.hand_tolerance {
+        return snapped(f);
+    }
+    Focus {
+        point: t,
+        target: Some(k),
+        angle: ang,
+    }
+}
+
 /// numpy's `argmin`: the first least value, or the first NaN; None when empty.
 fn argmin(values: &[f64]) -> Option<usize> {
     let mut best: Option<usize> = None;
@@ -454,5 +536,37 @@ mod tests {
         s.add(1, [1.0, 2.0, 3.0]);
         s.add(1, [3.0, 2.0, 1.0]);
         assert_eq!(s.means(), vec![[2.0, 2.0, 2.0]]);
+    }
+
+    #[test]
+    fn the_nearest_part_within_reach_is_pointed_at_and_nan_never() {
+        let parts = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [f64::NAN, 0.0, 0.0]];
+        assert_eq!(pointed_part(&[[0.07, 0.0, 0.0]], &parts, 0.08), Some(1));
+        assert_eq!(pointed_part(&[[0.05, 0.0, 0.0]], &parts, 0.08), Some(1)); // ties: last
+        assert_eq!(pointed_part(&[[0.5, 0.0, 0.0]], &parts, 0.08), None);
+        assert_eq!(pointed_part(&[], &parts, 0.08), None);
+    }
+
+    #[test]
+    fn a_pointed_part_near_the_estimate_wins_and_a_far_one_does_not() {
+        let (pos, est) = ([0.0; 3], dir(0.0));
+        let targets = [[1.0, 0.0, 0.0], [1.0, 0.2, 0.0]];
+        let focus = FocusParams::default();
+        let hand = HandParams {
+            hand_tolerance: 25f64.to_radians(),
+            arc_search: false,
+            snap: true,
+        };
+        let plain = attended_focus(&pos, &est, &targets, None, None, &hand, &focus);
+        assert_eq!((plain.target, plain.point), (Some(0), targets[0]));
+        let won = attended_focus(&pos, &est, &targets, Some(1), None, &hand, &focus);
+        assert_eq!((won.target, won.point), (Some(1), targets[1]));
+        assert!((won.angle - 0.2f64.atan()).abs() < 1e-12);
+        let strict = HandParams {
+            hand_tolerance: 0.1,
+            ..hand
+        };
+        let lost = attended_focus(&pos, &est, &targets, Some(1), None, &strict, &focus);
+        assert_eq!(lost.target, Some(0));
     }
 }

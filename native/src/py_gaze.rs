@@ -27,6 +27,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyGazeInference>()?;
     m.add_function(wrap_pyfunction!(index_tips, m)?)?;
     m.add_function(wrap_pyfunction!(arc_focus, m)?)?;
+    m.add_function(wrap_pyfunction!(pointed_part, m)?)?;
+    m.add_function(wrap_pyfunction!(attended_focus, m)?)?;
+    m.add_function(wrap_pyfunction!(attention_focus, m)?)?;
     m.add_class::<PyScenePoints>()?;
     Ok(())
 }
@@ -679,6 +682,10 @@ fn marker(
 #[pyfunction]
 #[pyo3(signature = (frames, left, right, /))]
 fn index_tips(frames: &Bound<'_, PyAny>, left: usize, right: usize) -> PyResult<Vec<Vec3>> {
+    Ok(tips_of(frames, left, right)?.into_iter().map(t3).collect())
+}
+
+fn tips_of(frames: &Bound<'_, PyAny>, left: usize, right: usize) -> PyResult<Vec<[f64; 3]>> {
     let py = frames.py();
     let (pos_name, valid_name) = (pyo3::intern!(py, "positions"), pyo3::intern!(py, "valid"));
     let mut sums = crate::attention::TipSums::default();
@@ -699,7 +706,141 @@ fn index_tips(frames: &Bound<'_, PyAny>, left: usize, right: usize) -> PyResult<
             }
         }
     }
-    Ok(sums.means().into_iter().map(t3).collect())
+    Ok(sums.means())
+}
+
+/// The part of `parts` [(x, y, z), ...] m an index tip of `tips` is within `radius` m of
+/// (the nearest, the last of equals), -1 for none (native/src/attention.rs).
+#[pyfunction]
+#[pyo3(signature = (tips, parts, radius, /))]
+fn pointed_part(tips: Vec<Vec3>, parts: Vec<Vec3>, radius: f64) -> i64 {
+    let tips: Vec<[f64; 3]> = tips.into_iter().map(v3).collect();
+    let parts: Vec<[f64; 3]> = parts.into_iter().map(v3).collect();
+    crate::attention::pointed_part(&tips, &parts, radius).map_or(-1, |k| k as i64)
+}
+
+/// `attended_focus` (native/src/attention.rs): the focus along the estimate `est` from
+/// `position` among `targets` m, the first `n_parts` of them parts, a part `pointed` at
+/// (-1: none), the head's line of sight `head` (None: no arc search): ``(point, target or
+/// -1, angle rad or NaN)``.
+#[pyfunction]
+#[pyo3(signature = (position, est, targets, n_parts, pointed, head, hand_tolerance, arc_search,
+                    snap, angular_tolerance, fallback_distance, min_depth, /))]
+#[allow(clippy::too_many_arguments)] // the parameters of two records, flat across the seam
+fn attended_focus(
+    position: Vec3,
+    est: Vec3,
+    targets: Vec<Vec3>,
+    n_parts: usize,
+    pointed: i64,
+    head: Option<Vec3>,
+    hand_tolerance: f64,
+    arc_search: bool,
+    snap: bool,
+    angular_tolerance: f64,
+    fallback_distance: f64,
+    min_depth: f64,
+) -> PyResult<(Vec3, i64, f64)> {
+    let targets: Vec<[f64; 3]> = targets.into_iter().map(v3).collect();
+    let pointed = usize::try_from(pointed).ok();
+    focus_of(
+        &v3(position),
+        &v3(est),
+        &targets,
+        n_parts,
+        pointed,
+        head.map(v3),
+        &crate::attention::HandParams {
+            hand_tolerance,
+            arc_search,
+            snap,
+        },
+        &FocusParams {
+            angular_tolerance,
+            fallback_distance,
+            min_depth,
+        },
+    )
+}
+
+/// Gaze-Map's attended focus in one call (`AttentionMapProcess.focus`): the index tips of
+/// `frames` (markers `left` and `right`, as `index_tips`), the part of the first `n_parts`
+/// of `targets` they point at (within `radius` m: `pointed_part`), then `attended_focus`
+/// with it: ``(pointed or -1, point, target or -1, angle rad or NaN)``.
+#[pyfunction]
+#[pyo3(signature = (frames, left, right, targets, n_parts, position, est, head, radius,
+                    hand_tolerance, arc_search, snap, angular_tolerance, fallback_distance,
+                    min_depth, /))]
+#[allow(clippy::too_many_arguments)] // the parameters of two records, flat across the seam
+fn attention_focus(
+    frames: &Bound<'_, PyAny>,
+    left: usize,
+    right: usize,
+    targets: Vec<Vec3>,
+    n_parts: usize,
+    position: Vec3,
+    est: Vec3,
+    head: Option<Vec3>,
+    radius: f64,
+    hand_tolerance: f64,
+    arc_search: bool,
+    snap: bool,
+    angular_tolerance: f64,
+    fallback_distance: f64,
+    min_depth: f64,
+) -> PyResult<(i64, Vec3, i64, f64)> {
+    let targets: Vec<[f64; 3]> = targets.into_iter().map(v3).collect();
+    let tips = tips_of(frames, left, right)?;
+    let parts = &targets[..n_parts.min(targets.len())];
+    let pointed = crate::attention::pointed_part(&tips, parts, radius);
+    let (point, target, angle) = focus_of(
+        &v3(position),
+        &v3(est),
+        &targets,
+        n_parts,
+        pointed,
+        head.map(v3),
+        &crate::attention::HandParams {
+            hand_tolerance,
+            arc_search,
+            snap,
+        },
+        &FocusParams {
+            angular_tolerance,
+            fallback_distance,
+            min_depth,
+        },
+    )?;
+    Ok((pointed.map_or(-1, |k| k as i64), point, target, angle))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn focus_of(
+    position: &[f64; 3],
+    est: &[f64; 3],
+    targets: &[[f64; 3]],
+    n_parts: usize,
+    pointed: Option<usize>,
+    head: Option<[f64; 3]>,
+    hand: &crate::attention::HandParams,
+    focus: &FocusParams,
+) -> PyResult<(Vec3, i64, f64)> {
+    if n_parts > targets.len() {
+        return Err(PyValueError::new_err(format!(
+            "n_parts: {n_parts} parts among {} targets",
+            targets.len()
+        )));
+    }
+    let f = crate::attention::attended_focus(
+        position,
+        est,
+        targets,
+        pointed.filter(|&k| k < n_parts),
+        head.as_ref(),
+        hand,
+        focus,
+    );
+    Ok((t3(f.point), f.target.map_or(-1, |k| k as i64), f.angle))
 }
 
 /// The arc search of `attended_focus` (native/src/attention.rs): the scene point of

@@ -5,7 +5,11 @@ docs/decisions/0212), with the plain-float Rodrigues rotation it used; the plain
 helpers and `attended_focus`'s arc search as they were before the arc search moved into the
 native core (main at e0e9e95, docs/decisions/0213), but for one product: the arc's offset is
 summed in plain floats where that code called `np.dot` (the native core's order; they agree to
-rounding, `test_gaze_attention_vectors`)."""
+rounding, `test_gaze_attention_vectors`); `pointed_part` and `attended_focus`'s composition
+(the arc search, the hand test, the snap) as they were before they moved into the native core
+(main at 044f035, docs/decisions/0219), on the native gaze focus and arc search their oracles
+above and in ``test_gaze_native_kernels`` hold, with the squares written as products (the
+native core's; ``x ** 2`` is libm's ``pow``, which may round otherwise)."""
 
 from __future__ import annotations
 
@@ -17,6 +21,7 @@ import numpy as np
 
 from actors.gaze.attention import L_INDEX, R_INDEX, AttentionParams, Vec, _unit3
 from actors.gaze.messages import MarkerFrame
+from eica_async import native as _native
 
 
 def index_tips(frames: list[MarkerFrame]) -> list[Vec]:
@@ -217,3 +222,44 @@ def arc_focus(position: Any, head: Any, est: Any, targets: Any, tolerance: float
         if d <= best_d:
             best, best_d = k, d
     return (best, best_d) if best >= 0 else (-1, math.nan)
+
+
+def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
+    best, best_d = -1, radius
+    for tx, ty, tz in tips:
+        for k, (x, y, z) in enumerate(parts):
+            dx, dy, dz = tx - x, ty - y, tz - z
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if d <= best_d:
+                best, best_d = k, d
+    return best
+
+
+def attended_focus(pos: Vec, est: Vec, rows: list[Vec], n_parts: int, pointed: int,
+                   params: AttentionParams, focus_params: Any, head: Vec | None
+                   ) -> tuple[Vec, int, float]:
+    point, target, angle = _native.gaze_focus(
+        pos, est, rows, focus_params.angular_tolerance, focus_params.fallback_distance,
+        focus_params.min_depth)
+    if target < 0 and params.arc_search and head is not None and rows:
+        k, d = _native.arc_focus(pos, head, est, rows, focus_params.angular_tolerance)
+        if k >= 0:
+            point, target, angle = rows[k], k, d
+    if pointed < 0 or pointed >= n_parts or target == pointed:
+        return _snapped(point, target, angle, rows) if params.snap else (point, target, angle)
+    px, py, pz = pos
+    x, y, z = rows[pointed]
+    rx, ry, rz = x - px, y - py, z - pz
+    r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    depth = rx * est[0] + ry * est[1] + rz * est[2]
+    if r == 0.0 or depth <= 0.0:
+        return point, target, angle
+    ang = math.acos(min(1.0, depth / r))
+    if ang > params.hand_tolerance:
+        return _snapped(point, target, angle, rows) if params.snap else (point, target, angle)
+    return (x, y, z), pointed, ang
+
+
+def _snapped(point: Vec, target: int, angle: float, rows: list[Vec]
+             ) -> tuple[Vec, int, float]:
+    return (point, target, angle) if target < 0 else (rows[target], target, angle)

@@ -13,8 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from actors.gaze.attention import AttentionParams, GazeInference, index_tips
+from actors.gaze.attention import AttentionParams, GazeInference, attended_focus_floats, index_tips
 from actors.gaze.errors import GazeInputError
+from actors.gaze.gazefocus import GazeFocusParams
 from actors.gaze.messages import MarkerFrame
 from eica_async import native as _native
 from tests.gaze import oracle_attention as oracle
@@ -182,3 +183,90 @@ def test_the_arc_search_picks_a_point_beside_the_arc_over_nothing() -> None:
     k, d = _native.arc_focus((0.0, 0.0, 0.0), head, est, [(0.0, -1.0, 0.0), beside], 0.1)
     assert k == 1 and math.isclose(d, 0.03, rel_tol=1e-9)
     assert _native.arc_focus((0.0, 0.0, 0.0), head, head, [beside], 0.1)[0] == -1
+
+
+# --- the pointed part and the attended focus (docs/decisions/0219) ----------------------
+
+hand_point = st.one_of(near_point, near_point, point)
+
+
+@settings(max_examples=500, deadline=None)
+@given(st.lists(hand_point, max_size=3), st.lists(hand_point, max_size=9),
+       st.one_of(st.floats(0.0, 2.0), st.sampled_from([math.inf, math.nan, -1.0, 0.0])))
+def test_native_pointed_part_is_the_oracles(tips: list[Any], parts: list[Any],
+                                           radius: float) -> None:
+    with np.errstate(invalid="ignore", over="ignore"):
+        assert _native.pointed_part(tips, parts, radius) == oracle.pointed_part(
+            tips, parts, radius)
+
+
+@st.composite
+def foci(draw: Any) -> tuple[Any, ...]:
+    """An estimate from a head among scene points (the last one the robot's head, now and
+    then), a part pointed at (or none, or out of range) and the hands' parameters."""
+    pos, head, est, targets, tol = draw(arcs())
+    n_parts = draw(st.integers(0, len(targets)))
+    pointed = draw(st.one_of(st.integers(-1, len(targets) + 1), st.just(n_parts - 1)))
+    params = AttentionParams(
+        arc_search=draw(st.booleans()), snap=draw(st.booleans()),
+        hand_tolerance=draw(st.sampled_from([0.0, 0.1, math.radians(25.0), 3.0])))
+    focus = GazeFocusParams(angular_tolerance=tol,
+                            fallback_distance=draw(st.sampled_from([0.5, 1.0, 1e300])),
+                            min_depth=draw(st.sampled_from([0.0, 0.1, 5.0])))
+    with_head = draw(st.booleans()) or draw(st.booleans())
+    return pos, est, targets, n_parts, pointed, params, focus, head if with_head else None
+
+
+def _same_focus(got: tuple[Any, int, float], want: tuple[Any, int, float]) -> None:
+    (gp, gt, ga), (wp, wt, wa) = got, want
+    assert gt == wt
+    assert all(g == w or (math.isnan(g) and math.isnan(w)) for g, w in zip(gp, wp, strict=True))
+    assert ga == wa or (math.isnan(ga) and math.isnan(wa))
+
+
+@settings(max_examples=800, deadline=None)
+@given(foci())
+def test_native_attended_focus_is_the_oracles_bit_for_bit(case: tuple[Any, ...]) -> None:
+    pos, est, targets, n_parts, pointed, params, focus, head = case
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        want = oracle.attended_focus(pos, est, targets, n_parts, pointed, params, focus, head)
+    got = attended_focus_floats(pos, est, targets, n_parts, pointed, params, focus, head)
+    _same_focus(got, want)
+
+
+@settings(max_examples=300, deadline=None)
+@given(foci(), st.lists(st.tuples(st.integers(0, 2), st.sampled_from([0.0, 0.05, 0.3])),
+                        max_size=4))
+def test_the_one_call_focus_is_its_parts(case: tuple[Any, ...],
+                                         tips_at: list[tuple[int, float]]) -> None:
+    """`attention_focus` is `index_tips`, `pointed_part` and `attended_focus` in turn."""
+    pos, est, targets, n_parts, _, params, focus, head = case
+    frames = []
+    for k, off in tips_at:  # index tips at (or near) a scene point, now and then unseen
+        positions = np.full((28, 3), np.nan, dtype=np.float32)
+        valid = np.zeros(28, dtype=bool)
+        if targets:
+            x, y, z = targets[k % len(targets)]
+            with np.errstate(invalid="ignore", over="ignore"):
+                positions[20] = (x + off, y, z)
+            valid[20] = k != 2
+        frames.append(MarkerFrame(0.0, positions, valid))
+    tips = index_tips(frames)
+    pointed = _native.pointed_part(tips, targets[:n_parts], 0.08)
+    want = attended_focus_floats(pos, est, targets, n_parts, pointed, params, focus, head)
+    got = _native.attention_focus(
+        frames, 20, 21, targets, n_parts, pos, est, head if params.arc_search else None,
+        0.08, params.hand_tolerance, params.arc_search, params.snap,
+        focus.angular_tolerance, focus.fallback_distance, focus.min_depth)
+    assert got[0] == pointed
+    _same_focus(got[1:], want)
+
+
+def test_the_one_call_focus_refuses_what_index_tips_refuses() -> None:
+    flat = MarkerFrame(0.0, np.zeros(84, dtype=np.float32), np.ones(28, dtype=bool))
+    with pytest.raises(ValueError, match=r"frames\[0\]\.positions"):
+        _native.attention_focus([flat], 20, 21, [], 0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0),
+                                None, 0.08, 0.4, True, True, 0.2, 1.0, 0.1)
+    with pytest.raises(ValueError, match="n_parts"):
+        _native.attention_focus([], 20, 21, [], 1, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0),
+                                None, 0.08, 0.4, True, True, 0.2, 1.0, 0.1)
