@@ -7,10 +7,11 @@ figures and `results.json` into a report folder, with the calibration protocol s
 
 from __future__ import annotations
 
-import importlib as _importlib
 import sys as _sys
 import types as _types
 import typing as _typing
+
+from actors._lazy import lazy_names as _lazy_names
 
 if _typing.TYPE_CHECKING:
     from actors.evaluation.config import (
@@ -67,13 +68,7 @@ class _Package(_types.ModuleType):
 _sys.modules[__name__].__class__ = _Package
 
 
-def __getattr__(name: str) -> _typing.Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(_importlib.import_module(f"{__name__}.{module}"), name)
-    globals()[name] = value
-    return value
+__getattr__ = _lazy_names(__name__, _LAZY, globals())
 
 
 def __dir__() -> list[str]:
