@@ -9,6 +9,7 @@ the key path and what was expected.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -89,6 +90,10 @@ class LineSpec:
     timeout_margin_s: float
 
 
+#: Models read by ``RobovieModel.load``: (path, inode, size, mtime) -> model (immutable).
+_LOADED: dict[tuple[str, int, int, int], RobovieModel] = {}
+
+
 @dataclass(frozen=True, slots=True)
 class RobovieModel:
     """The whole robot. Build it with ``RobovieModel.load(path)``."""
@@ -101,15 +106,24 @@ class RobovieModel:
 
     @classmethod
     def load(cls, path: str | Path = DEFAULT_CONFIG) -> RobovieModel:
+        """The model in ``path``. A node's executer and Robot-Head both load it: a file read
+        once is kept for the process, and read again when it changes (size, mtime, inode)."""
         file = str(path)
         try:
+            st = os.stat(path)
+            key = (file, st.st_ino, st.st_size, st.st_mtime_ns)
+            model = _LOADED.get(key)
+            if model is not None:
+                return model
             with open(path, "rb") as f:
                 data = tomllib.load(f)
         except OSError as e:
             raise ConfigError(file, "<file>", "a readable TOML file", str(e)) from e
         except tomllib.TOMLDecodeError as e:
             raise ConfigError(file, "<file>", "valid TOML", str(e)) from e
-        return cls.from_mapping(data, file)
+        model = cls.from_mapping(data, file)
+        _LOADED[key] = model
+        return model
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any], file: str = "<memory>") -> RobovieModel:

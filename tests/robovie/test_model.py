@@ -94,6 +94,21 @@ def test_unreadable_and_invalid_files(tmp_path: Path) -> None:
         RobovieModel.load(bad)
 
 
+def test_a_file_is_read_once_and_again_when_it_changes(tmp_path: Path) -> None:
+    text = DEFAULT_CONFIG.read_text()
+    path = tmp_path / "robot.toml"
+    path.write_text(text)
+    first = RobovieModel.load(path)
+    assert RobovieModel.load(path) is first
+    assert RobovieModel.load(str(path)) == first
+    path.write_text(text.replace("baud = 2000000", "baud = 57600"))
+    changed = RobovieModel.load(path)
+    assert changed.servo_line.baud == 57600 and first.servo_line.baud == 2_000_000
+    path.write_text("[joints\n")
+    with pytest.raises(ConfigError, match="valid TOML"):
+        RobovieModel.load(path)
+
+
 @pytest.mark.parametrize(
     ("edit", "key", "expected", "got"),
     [
