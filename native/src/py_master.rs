@@ -413,10 +413,10 @@ impl BusMaster {
         Ok(ServoState {
             t: r.t_end,
             names: names.clone_ref(py),
-            positions: PyArray1::from_vec(py, d.map.positions(&r.present))
+            positions: PyArray1::from_slice(py, &d.map.positions(&r.present))
                 .into_any()
                 .unbind(),
-            velocities: PyArray1::from_vec(py, d.map.velocities(&r.velocity))
+            velocities: PyArray1::from_slice(py, &d.map.velocities(&r.velocity))
                 .into_any()
                 .unbind(),
             fresh: PyArray1::from_slice(py, &r.fresh).into_any().unbind(),
@@ -477,19 +477,28 @@ fn cast_into<'py, T: numpy::Element + Copy>(
     Ok(out.readonly().as_array().to_vec())
 }
 
-/// Goals in counts as (n,) int32: an int32 NumPy row of n is read element by element (no
-/// borrow tracking, no allocation, and not through the buffer protocol, whose export builds
-/// and frees a format string and shape per call: a 200 Hz cycle pays every line of code it
-/// runs cold); another int32 buffer of n through the buffer protocol; anything else is cast
-/// as `cast_into` casts.
+/// An (n,) NumPy array of dtype T, read element by element: no borrow tracking, no
+/// allocation, and not through the buffer protocol, whose export builds and frees a format
+/// string and shape per call (a 200 Hz cycle pays every line of code it runs cold). None for
+/// anything else.
+#[link_section = ".text.eica_servo"]
+fn numpy_row<T: numpy::Element + Copy>(
+    values: &Bound<'_, PyAny>,
+    n: usize,
+) -> Option<SmallVec<[T; 16]>> {
+    let a = values.cast::<PyArray1<T>>().ok()?;
+    if numpy::PyUntypedArrayMethods::len(a) != n {
+        return None;
+    }
+    (0..n).map(|i| a.get_owned(i)).collect()
+}
+
+/// Goals in counts as (n,) int32: an int32 NumPy row of n as `numpy_row` reads it; another
+/// int32 buffer of n through the buffer protocol; anything else is cast as `cast_into` casts.
 #[link_section = ".text.eica_servo"]
 fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Goals> {
-    if let Ok(a) = values.cast::<PyArray1<i32>>() {
-        if numpy::PyUntypedArrayMethods::len(a) == n {
-            if let Some(v) = (0..n).map(|i| a.get_owned(i)).collect::<Option<Goals>>() {
-                return Ok(v);
-            }
-        }
+    if let Some(v) = numpy_row::<i32>(values, n) {
+        return Ok(v);
     }
     if let Ok(b) = PyBuffer::<i32>::get(values) {
         if b.dimensions() == 1 && b.item_count() == n {
@@ -503,16 +512,34 @@ fn goals_into(values: &Bound<'_, PyAny>, n: usize) -> PyResult<Goals> {
 type Goals = SmallVec<[i32; 16]>;
 
 /// (q rad, write mask, torque on) of the governor's `Targets` (or any object with them).
-fn governed(targets: &Bound<'_, PyAny>) -> PyResult<(Vec<f64>, Option<Vec<bool>>, bool)> {
-    let q: Vec<f64> = targets.getattr("q")?.extract()?;
-    let mask = targets.getattr("write_mask")?;
+/// The governor's `q` is a tuple of floats and its mask a bool array, read as they are;
+/// other sequences and arrays are converted as before.
+fn governed(targets: &Bound<'_, PyAny>) -> PyResult<(Angles, Option<Mask>, bool)> {
+    let py = targets.py();
+    let q = targets.getattr(pyo3::intern!(py, "q"))?;
+    let q: Angles = match q.cast::<PyTuple>() {
+        Ok(t) => t
+            .iter()
+            .map(|x| x.extract::<f64>())
+            .collect::<PyResult<_>>()?,
+        Err(_) => Angles::from_vec(q.extract()?),
+    };
+    let mask = targets.getattr(pyo3::intern!(py, "write_mask"))?;
     let mask = if mask.is_none() {
         None
     } else {
-        Some(cast_into::<bool>(&mask, q.len())?)
+        Some(match numpy_row::<bool>(&mask, q.len()) {
+            Some(m) => m,
+            None => Mask::from_vec(cast_into::<bool>(&mask, q.len())?),
+        })
     };
-    Ok((q, mask, targets.getattr("torque_on")?.extract()?))
+    let on = targets.getattr(pyo3::intern!(py, "torque_on"))?.extract()?;
+    Ok((q, mask, on))
 }
+
+/// One angle (rad) or write flag per joint, inline for up to 16 joints.
+type Angles = SmallVec<[f64; 16]>;
+type Mask = SmallVec<[bool; 16]>;
 
 #[pymethods]
 impl BusMaster {

@@ -6,7 +6,7 @@ raw limits, and a non-finite angle is refused and counted, never sent."""
 from __future__ import annotations
 
 import os
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
@@ -79,6 +79,30 @@ def test_a_wrong_number_of_angles_is_a_value_error(q: list[float]) -> None:
         backend.master.to_raw(q)
     with pytest.raises(TypeError):
         backend.master.step(0.005, _Targets(["x"] * N, None, True))  # type: ignore[list-item]
+
+
+@pytest.mark.parametrize("as_tuple", [True, False])
+@pytest.mark.parametrize("mask_kind", ["array", "list", "int_array", "none"])
+def test_a_step_reads_every_form_of_targets_alike(as_tuple: bool, mask_kind: str) -> None:
+    # the governor's tuple and read-only bool array are read as they are, other forms cast
+    q = [0.1 * (i % 4) - 0.15 for i in range(N)]
+    mask = [i % 3 != 0 for i in range(N)]
+    forms: dict[str, Any] = {"array": np.array(mask), "list": mask,
+                             "int_array": np.array(mask, dtype=np.int64), "none": None}
+    got, want = (SimulatedServoBackend(MODEL, seed=0) for _ in range(2))
+    for b in (got, want):
+        b.connect(0.0)
+    state = got.master.step(0.005, _Targets(tuple(q) if as_tuple else q,  # type: ignore[arg-type]
+                                            forms[mask_kind], True))
+    ref = want.master.step(0.005, _Targets(q, None if mask_kind == "none" else np.array(mask),
+                                           True))
+    np.testing.assert_array_equal(got.line.bank.register(Addr.GOAL_POSITION),
+                                  want.line.bank.register(Addr.GOAL_POSITION))
+    np.testing.assert_array_equal(state.positions, ref.positions)
+    np.testing.assert_array_equal(state.velocities, ref.velocities)
+    assert state.positions.dtype == np.float64 and state.positions.shape == (N,)
+    with pytest.raises(TypeError):
+        got.master.step(0.01, _Targets(("x",) * N, None, True))  # type: ignore[arg-type]
 
 
 def test_the_state_in_joint_units_matches_the_oracle_along_a_motion() -> None:
