@@ -409,18 +409,23 @@ def _render(
             positions[:, MARKER_NAMES.index(f"{side}_{label}")] = xyz
     for part in PART_MARKERS:
         positions[:, MARKER_NAMES.index(part)] = scene.parts[part]
-    jitter = rng.standard_normal(positions.shape, dtype=np.float32)
-    positions += p.capture.marker_noise_m * jitter
+    del left, right
+    _add_marker_noise(positions, p.capture.marker_noise_m, rng)
     valid = _validity(positions, right_tip, scene, p, rng)
     if p.capture.burst_rate_hz > 0.0:
         valid &= _bursts(n, p, extra)
     positions[~valid] = np.nan
+    stored = positions.astype(np.float32)
+    # the float64 frames go before the sound is made, whose temporaries then reuse their
+    # memory: a build's peak is what a worker faults in (docs/decisions/0177)
+    del positions
+    sound = synthesise(utterances, duration_s, p.sound, rng)
     return Scenario(
         name=name,
         rate_hz=p.capture.rate_hz,
-        positions=positions.astype(np.float32),
+        positions=stored,
         valid=valid,
-        sound=synthesise(utterances, duration_s, p.sound, rng),
+        sound=sound,
         confirming=confirming,
         utterances=utterances,
         scene=scene,
@@ -432,6 +437,22 @@ def _render(
             gaze=None if gaze is None else gaze.astype(np.float32),
         ),
     )
+
+
+#: frames of marker noise drawn at a time
+NOISE_BLOCK = 4096
+
+
+def _add_marker_noise(positions: F64, sd: float, rng: np.random.Generator) -> None:
+    """Add float32 N(0, sd) noise to every coordinate of the (T, M, 3) `positions`, in place.
+
+    Drawn a block of frames at a time: the generator yields the same stream of draws as one
+    draw of the whole shape, without two more arrays of that size."""
+    for i in range(0, len(positions), NOISE_BLOCK):
+        frames = positions[i: i + NOISE_BLOCK]
+        jitter = rng.standard_normal(frames.shape, dtype=np.float32)
+        jitter *= sd
+        frames += jitter
 
 
 def _clip_intervals(pairs: list[tuple[float, float]], duration_s: float) -> F64:
@@ -617,7 +638,8 @@ def _validity(
     edges = np.zeros((n + 1, m), dtype=np.int32)
     np.add.at(edges, (start, marker), 1)
     np.add.at(edges, (stop, marker), -1)
-    valid: npt.NDArray[np.bool_] = np.cumsum(edges[:n], axis=0) == 0
+    # counts of open episodes: int32 holds them (no int64 copy of the frames)
+    valid: npt.NDArray[np.bool_] = np.cumsum(edges[:n], axis=0, out=edges[:n]) == 0
     for part in PART_MARKERS:
         j = MARKER_NAMES.index(part)
         near = np.linalg.norm(right_tip - scene.parts[part], axis=1) < cap.occlusion_radius_m

@@ -19,7 +19,51 @@ PCM_SCALE = 32767.0
 
 def quantise(samples: F64) -> F32:
     """Samples in [-1, 1] rounded onto the 16-bit PCM grid."""
-    return (np.round(np.clip(samples, -1.0, 1.0) * PCM_SCALE) / PCM_SCALE).astype(np.float32)
+    grid = np.clip(samples, -1.0, 1.0)
+    grid *= PCM_SCALE
+    np.round(grid, out=grid)
+    grid /= PCM_SCALE
+    return grid.astype(np.float32)
+
+
+def _harmonics(phase: F64, harmonics: int) -> F64:
+    """sum over h = 1..harmonics of sin(h * phase) / h, scaled to a peak of 1; computed in
+    place, one harmonic at a time (the same operations, in the same order, as the sum of
+    the terms: the same bits)."""
+    voiced = np.zeros_like(phase)
+    term = np.empty_like(phase)
+    for h in range(1, harmonics + 1):
+        np.multiply(h, phase, out=term)
+        np.sin(term, out=term)
+        term /= h
+        voiced += term
+    voiced /= np.max(np.abs(voiced))
+    return voiced
+
+
+def _voice(ti: F64, ki: np.ndarray, utterances: F64, params: SoundParams,
+           rng: np.random.Generator) -> F64:
+    """The samples at times `ti`, each inside utterance `ki`: syllabic envelope, ramps at
+    the utterance's ends, a jittered fundamental with its harmonics, and noise."""
+    starts, ends = utterances[:, 0], utterances[:, 1]
+    phase0 = rng.uniform(0, np.pi, size=len(utterances))[ki]
+    rel = ti - starts[ki]
+    envelope = params.envelope_floor + (1 - params.envelope_floor) * np.abs(
+        np.sin(np.pi * params.syllable_rate_hz * rel + phase0)
+    )
+    ramp = np.clip(np.minimum(rel, ends[ki] - ti) / params.ramp_s, 1e-3, 1.0)
+    # each array goes once it is used: the sound's arrays are a build's memory peak
+    level: F64 = np.asarray(params.amplitude * envelope * ramp, dtype=np.float64)
+    del rel, envelope, ramp
+    f0 = params.f0_hz * (1 + params.f0_jitter * np.sin(2 * np.pi * 0.3 * ti + phase0))
+    del phase0
+    phase = 2 * np.pi * np.cumsum(f0) / params.rate_hz
+    del f0
+    voiced = _harmonics(phase, params.harmonics)
+    del phase
+    voiced += params.noise_fraction * rng.standard_normal(len(ti))
+    level *= voiced
+    return level
 
 
 def synthesise(
@@ -35,18 +79,8 @@ def synthesise(
     k = np.searchsorted(starts, t, side="right") - 1
     inside = (k >= 0) & (t < ends[np.maximum(k, 0)])
     ti, ki = t[inside], k[inside]
-    rel, left = ti - starts[ki], ends[ki] - ti
-    phase0 = rng.uniform(0, np.pi, size=len(utterances))[ki]
-    envelope = params.envelope_floor + (1 - params.envelope_floor) * np.abs(
-        np.sin(np.pi * params.syllable_rate_hz * rel + phase0)
-    )
-    ramp = np.clip(np.minimum(rel, left) / params.ramp_s, 1e-3, 1.0)
-    f0 = params.f0_hz * (1 + params.f0_jitter * np.sin(2 * np.pi * 0.3 * ti + phase0))
-    phase = 2 * np.pi * np.cumsum(f0) / params.rate_hz
-    voiced = sum(np.sin(h * phase) / h for h in range(1, params.harmonics + 1))
-    voiced = voiced / np.max(np.abs(voiced))
-    noise = params.noise_fraction * rng.standard_normal(len(ti))
-    out[inside] = params.amplitude * envelope * ramp * (voiced + noise)
+    del t, k  # the voiced samples' arrays (`_voice`) are what a build's memory peaks on
+    out[inside] = _voice(ti, ki, utterances, params, rng)
     samples = quantise(out)
     # Quantisation may round a quiet sample to zero; keep every utterance sample non-zero so
     # that "not zero" means "speaking" sample by sample.
