@@ -14,6 +14,7 @@ draws them; the controller never reads them.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,8 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.backends.backend_agg import RendererAgg
+from matplotlib.font_manager import FontProperties
 
 from actors.evaluation.runs import RunResult
 from actors.evaluation.stats import Fit
@@ -96,12 +99,46 @@ def _partial_mark(results: dict[str, Any]) -> str:
     return f"PARTIAL: {results['n_runs']} of {results['n_planned']} runs"
 
 
+CAPTION_PT = 7
+
+
+def wrapped(fig: Any, text: str, x: float, size: float, dpi: float = DPI) -> str:
+    """``text`` broken into lines that fit the figure from ``x`` (a fraction of its width) to
+    its right edge, where ``wrap=True`` breaks it at ``dpi``: each line the most words whose
+    rendered width fits. Measured once and by bisection (a line only grows with its words):
+    ``wrap=True`` measures every prefix of every line on each draw (layout, PNG, PDF), most
+    of a figure's drawing time (docs/decisions/0177). The PDF gets the PNG's lines."""
+    # a 1x1 canvas: text metrics depend on the dpi only
+    renderer: Any = RendererAgg(1, 1, dpi)  # type: ignore[no-untyped-call]
+    prop = FontProperties(size=size)
+    width = fig.get_figwidth() * dpi
+    room = width - x * width
+
+    def fits(words: list[str]) -> bool:
+        measured, _, _ = renderer.get_text_width_height_descent(" ".join(words), prop, False)
+        return bool(math.ceil(measured) <= room)
+
+    lines: list[str] = []
+    for paragraph in text.split("\n"):
+        words = paragraph.split(" ")
+        while words:
+            lo, hi = 1, len(words)  # a line holds at least one word
+            while lo < hi:
+                mid = (lo + hi + 1) // 2
+                lo, hi = (mid, hi) if fits(words[:mid]) else (lo, mid - 1)
+            lines.append(" ".join(words[:lo]))
+            words = words[lo:]
+    return "\n".join(lines)
+
+
 def _save(fig: Any, stem: Path, caption: str, mark: str) -> str:
     if mark:
         fig.text(0.99, 0.99, mark, ha="right", va="top", color="red", fontsize=9,
                  fontweight="bold")
     if caption:
-        fig.text(0.01, 0.005, caption, ha="left", va="bottom", fontsize=7, wrap=True)
+        # rotation_mode "anchor": what matplotlib's own wrapping sets on the text
+        fig.text(0.01, 0.005, wrapped(fig, caption, 0.01, CAPTION_PT), ha="left", va="bottom",
+                 fontsize=CAPTION_PT, rotation_mode="anchor")
     fig.tight_layout(rect=(0, 0.06 if caption else 0, 1, 0.97 if mark else 1))
     # zlib's fastest level: the same pixels, a third of the encoding time (~1 s for Fig. 3
     # at 300 dpi), a file ~1.4x larger
