@@ -30,8 +30,7 @@ from typing import TYPE_CHECKING, Any
 from actors.evaluation.config import DEFAULT_CONFIG, EvaluationConfig, load_evaluation_config
 from actors.evaluation.errors import EvaluationError
 from actors.evaluation.workers import start_workers, worker_modules
-from eica_async import ComponentRegistry, ConfigError, EicaError
-from eica_async import load_config as load_swarm_config
+from eica_async import ConfigError, EicaError
 from eica_async.commands import non_negative, non_negative_int, positive
 
 if TYPE_CHECKING:
@@ -112,6 +111,9 @@ def handler(args: argparse.Namespace) -> int:
                                   "not found")
             cfg = dataclasses.replace(cfg, scenario_config=args.scenario_config.resolve())
         start_workers(worker_modules(cfg.gaze_config))  # their imports, while we check and plan
+        from eica_async import ComponentRegistry
+        from eica_async import load_config as load_swarm_config
+
         # the swarm checked whole (Setup's components too) before any run starts
         load_swarm_config(cfg.gaze_config, ComponentRegistry.with_plugins())
         from actors.evaluation.evaluate import evaluate
