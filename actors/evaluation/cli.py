@@ -128,7 +128,7 @@ def handler(args: argparse.Namespace) -> int:
             try:
                 ev = evaluate(plan, cfg, progress=not args.no_progress, store=store,
                               log_level=_worker_log_level(getattr(args, "log_level", "warning")),
-                              on_idle=functools.partial(_report_ahead, out))
+                              on_idle=functools.partial(_report_ahead, out, cfg.gaze_config))
             except EvaluationError as exc:  # a run failed: the others are kept
                 raise _RunFailed(f"{exc}\nthe finished runs are kept in "
                                  f"{out / STORE_FOLDER}: fix the cause and rerun with "
@@ -177,18 +177,20 @@ def write_report(out: Path, ev: Evaluation, cfg: EvaluationConfig, command: str)
     return write(out, ev, cfg, command)
 
 
-def _report_ahead(out: Path, finished: list[RunResult]) -> None:
-    """While the last runs go on: the report's imports and its Fig. 3 (of the run that
-    keeps the series), on the core the finished worker left."""
+def _report_ahead(out: Path, gaze_config: Path, finished: list[RunResult]) -> None:
+    """While the last runs go on: the report's imports, its Fig. 3 (of the run that keeps
+    the series) and the swarm's picture, on the core the finished worker left."""
     fig3 = next((r for r in finished if r.intentionality is not None), None)
     try:
         from actors.evaluation.figures import draw_fig3_ahead
+        from actors.evaluation.report import draw_graph_ahead
 
         if fig3 is not None:
             draw_fig3_ahead(out, fig3)
-    except Exception as exc:  # never the runs' end: the report draws it, or says why not
-        print(f"warning: Fig. 3 not drawn ahead ({type(exc).__name__}: {exc}); the report "
-              "draws it", file=sys.stderr)
+        draw_graph_ahead(out, gaze_config)
+    except Exception as exc:  # never the runs' end: the report draws them, or says why not
+        print(f"warning: the report's figures not drawn ahead ({type(exc).__name__}: {exc}); "
+              "the report draws them", file=sys.stderr)
 
 
 def _partial(args: argparse.Namespace, ev: Evaluation, cfg: EvaluationConfig) -> int:

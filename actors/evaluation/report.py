@@ -31,11 +31,30 @@ def write_report(out: str | Path, ev: Evaluation, cfg: EvaluationConfig,
     results["command"] = command
     fig3 = next((r for r in ev.results if r.intentionality is not None), None)
     results["figures"] = write_figures(folder, results, fig3)
-    results["graph"] = _graph(folder, cfg.gaze_config)
+    results["graph"] = _graph_of(folder, Path(cfg.gaze_config))
     # report.md last: it exists only when the rest is complete (each file written whole)
     _write(folder / "results.json", json.dumps(_plain(results), indent=1) + "\n")
     _write(folder / "report.md", render(results, cfg))
     return results
+
+
+#: the swarm's picture drawn ahead (`draw_graph_ahead`), by report folder: (config, name)
+_GRAPH_AHEAD: dict[Path, tuple[Path, str]] = {}
+
+
+def draw_graph_ahead(out: Path, gaze_config: Path) -> None:
+    """Draw the swarm's picture into ``out`` now, while the runs go on: it depends on the
+    gaze config only, and Graphviz's ``dot`` would otherwise run after the last run."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    _GRAPH_AHEAD[folder] = (Path(gaze_config), _graph(folder, Path(gaze_config)))
+
+
+def _graph_of(folder: Path, gaze_config: Path) -> str:
+    ahead = _GRAPH_AHEAD.pop(folder, None)
+    if ahead is not None and ahead[0] == gaze_config and (folder / ahead[1]).is_file():
+        return ahead[1]
+    return _graph(folder, gaze_config)
 
 
 def _graph(folder: Path, gaze_config: Path) -> str:

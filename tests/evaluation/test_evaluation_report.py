@@ -261,3 +261,31 @@ def test_fig3_drawn_ahead_is_kept_unless_the_report_is_partial(
         drawn.clear()
         figures.write_figures(tmp_path, report, shown)
         assert drawn == [mark]
+
+
+def test_the_swarm_picture_drawn_ahead_is_kept_for_its_config_only(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from actors.evaluation import report
+
+    drawn: list[Path] = []
+
+    def fake(folder: Path, gaze_config: Path) -> str:
+        drawn.append(gaze_config)
+        (folder / "graph.svg").write_text(str(gaze_config))
+        return "graph.svg"
+
+    monkeypatch.setattr(report, "_graph", fake)
+    cfg, other = Path("/configs/gaze.toml"), Path("/configs/other.toml")
+    report.draw_graph_ahead(tmp_path, cfg)
+    assert drawn == [cfg]
+    assert report._graph_of(tmp_path, cfg) == "graph.svg"
+    assert drawn == [cfg]  # kept, not drawn twice
+    assert report._graph_of(tmp_path, cfg) == "graph.svg"
+    assert drawn == [cfg, cfg]  # drawn ahead once: a second report draws its own
+    report.draw_graph_ahead(tmp_path, cfg)
+    report._graph_of(tmp_path, other)
+    assert drawn[-1] == other  # another swarm: drawn again
+    report.draw_graph_ahead(tmp_path, cfg)
+    (tmp_path / "graph.svg").unlink()
+    report._graph_of(tmp_path, cfg)
+    assert len(drawn) == 6 and (tmp_path / "graph.svg").is_file()  # gone: drawn again
