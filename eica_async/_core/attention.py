@@ -63,8 +63,10 @@ class Ticking:
             self.anchor, self.k, self.next_deadline = due, 0, due
         self.missed = 0
 
-    def after_step(self, deadline: float, now: float, due_until: float = -math.inf) -> None:
-        """Advance the grid from the deadline just served, skipping what ``now`` has passed.
+    def after_step(self, deadline: float, now: float, due_until: float = -math.inf
+                   ) -> float | None:
+        """Advance the grid from the deadline just served, skipping what ``now`` has passed;
+        the next deadline (None when dormant).
 
         A next tick at or before ``due_until`` (the end of the slot being served, under a
         timer slack) is due in this same wake-up, not missed."""
@@ -72,18 +74,20 @@ class Ticking:
         self.last_tick = deadline
         period = self.period_s
         if period is None:
-            return
-        if self.anchor is None:
-            self.anchor, self.k = deadline, 0
-        self.k += 1
-        nxt = self.anchor + self.k * period
-        if due_until < nxt <= now:
-            self._skip(now, period)
-        else:
-            self.next_deadline = nxt
-            self.missed = 0
+            return None
+        anchor = self.anchor
+        if anchor is None:
+            anchor = self.anchor = deadline
+            self.k = 0
+        k = self.k = self.k + 1
+        nxt = anchor + k * period
+        if nxt <= now and nxt > due_until:
+            return self._skip(now, period)
+        self.next_deadline = nxt
+        self.missed = 0
+        return nxt
 
-    def _skip(self, now: float, period: float) -> None:
+    def _skip(self, now: float, period: float) -> float:
         assert self.anchor is not None
         missed = math.floor((now - (self.anchor + self.k * period)) / period) + 1
         self.overruns += 1
@@ -94,6 +98,7 @@ class Ticking:
             missed += 1
         self.missed = missed
         self.next_deadline = self.anchor + self.k * period
+        return self.next_deadline
 
     def due(self) -> list[float]:
         """The deadlines the step now running serves: the ticks skipped just before it

@@ -141,49 +141,52 @@ class VirtualScheduler(Scheduler):
         deadlines, buckets, clock = self._deadlines, self._buckets, self.vclock
         pop, push = heapq.heappop, heapq.heappush
         step = self._step
-        while deadlines and not self.stopped:
-            if self.pending and self.start_pending is not None:
-                await self.start_pending()
-            when = deadlines[0]
-            bucket = buckets[when]
-            gen, h = bucket.popleft()
-            if not bucket:  # its last entry: the deadline leaves the queue
-                pop(deadlines)
-                del buckets[when]
-            t = h.ticking
-            if h.is_dropped or (gen != _WAKE and gen != t.generation):
-                continue
-            if when >= until:  # [start, until): a run of S seconds serves S * rate ticks
-                self._bucket(when).appendleft((gen, h))  # first again at its deadline
-                break
-            clock._now = when
-            periodic = gen != _WAKE
-            if periodic or h.wake_pending:  # a periodic step serves a pending wake too
-                h.wake_pending = False
-                if periodic:
-                    t.last_tick = when
-                # the supervised step, inline: one coroutine frame per step, the actor's own
-                actor = h.actor
-                try:
-                    await step(h)
-                except Exception as exc:
-                    await self._failed(h, exc)
-                else:
-                    actor.ticks += 1
-                if periodic and t.generation == gen:  # else a change in the step rescheduled
-                    t.after_step(when, clock._now)
-                    if t.period_s is not None:
-                        nxt = t.next_deadline
-                        later = buckets.get(nxt)
-                        if later is None:
-                            later = buckets[nxt] = deque()
-                            push(deadlines, nxt)
-                        later.append((gen, h))
-                elif periodic:
-                    t.ticks += 1
-            self.steps += 1
-            if not self.steps & (_YIELD_EVERY - 1):
-                await anyio.lowlevel.checkpoint()  # let signal handlers and hand-offs run
+        steps = self.steps
+        try:
+            while deadlines and not self.stopped:
+                if self.pending and self.start_pending is not None:
+                    await self.start_pending()
+                when = deadlines[0]
+                bucket = buckets[when]
+                gen, h = bucket.popleft()
+                if not bucket:  # its last entry: the deadline leaves the queue
+                    pop(deadlines)
+                    del buckets[when]
+                t = h.ticking
+                periodic = gen != _WAKE
+                if h.is_dropped or (periodic and gen != t.generation):
+                    continue
+                if when >= until:  # [start, until): a run of S seconds serves S * rate ticks
+                    self._bucket(when).appendleft((gen, h))  # first again at its deadline
+                    break
+                clock._now = when
+                if periodic or h.wake_pending:  # a periodic step serves a pending wake too
+                    h.wake_pending = False
+                    if periodic:
+                        t.last_tick = when
+                    # the supervised step, inline: one coroutine frame per step, the actor's
+                    actor = h.actor
+                    try:
+                        await step(h)
+                    except Exception as exc:
+                        await self._failed(h, exc)
+                    else:
+                        actor.ticks += 1
+                    if periodic:
+                        if t.generation != gen:  # a change in the step rescheduled it
+                            t.ticks += 1
+                        elif (nxt := t.after_step(when, clock._now)) is not None:
+                            later = buckets.get(nxt)
+                            if later is None:
+                                later = buckets[nxt] = deque()
+                                push(deadlines, nxt)
+                            later.append((gen, h))
+                steps += 1
+                if not steps & (_YIELD_EVERY - 1):
+                    self.steps = steps
+                    await anyio.lowlevel.checkpoint()  # let signal handlers and hand-offs run
+        finally:
+            self.steps = steps
         if not self.stopped:
             clock.advance_to(until if math.isfinite(until) else clock.now())
 
