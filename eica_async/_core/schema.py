@@ -21,18 +21,21 @@ from .paths import ConfigPath, FileOrName, resolve, resolve_file_or_name
 
 T = TypeVar("T")
 
-#: each params class's resolved field types: resolving them evaluates every annotation's
-#: string (a compile each), and every node start builds the same classes again
-_HINTS: dict[type, dict[str, Any]] = {}
+#: each params class's resolved field types and its fields: resolving the types evaluates
+#: every annotation's string (a compile each), and every node start builds the same classes
+_CLASSES: dict[type, tuple[dict[str, Any], dict[str, dataclasses.Field[Any]]]] = {}
+#: each field type's origin, arguments and whether it is a dataclass, read once per process
+_SHAPES: dict[Any, tuple[Any, tuple[Any, ...], bool]] = {}
 
 
 def build(cls: type[T], data: Any, file: str, path: str) -> T:
     if not isinstance(data, Mapping):
         raise ConfigError(file, path or "<top>", "a table", type(data).__name__)
-    hints = _HINTS.get(cls)
-    if hints is None:
-        hints = _HINTS[cls] = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    known = _CLASSES.get(cls)
+    if known is None:
+        known = _CLASSES[cls] = (typing.get_type_hints(cls),
+                                 {f.name: f for f in dataclasses.fields(cls)})  # type: ignore[arg-type]
+    hints, fields = known
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise ConfigError(file, _join(path, unknown[0]), f"one of {sorted(fields)}", "unknown key")
@@ -56,10 +59,14 @@ def build(cls: type[T], data: Any, file: str, path: str) -> T:
 
 
 def convert(hint: Any, value: Any, file: str, path: str) -> Any:
-    origin, args = typing.get_origin(hint), typing.get_args(hint)
     if hint is Any:
         return value
-    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+    shape = _SHAPES.get(hint)
+    if shape is None:
+        shape = _SHAPES[hint] = (typing.get_origin(hint), typing.get_args(hint),
+                                 dataclasses.is_dataclass(hint) and isinstance(hint, type))
+    origin, args, is_dataclass = shape
+    if is_dataclass:
         return build(hint, value, file, path)
     if origin is typing.Literal:
         if value not in args:
