@@ -569,3 +569,17 @@ class NdarrayExt:
                  header: Callable[[memoryview], tuple[str, tuple[int, ...], bytearray]],
                  dtype_of: Callable[[str], Any]) -> None: ...
     def __call__(self, code: int, data: memoryview) -> Any: ...
+
+# --- the virtual scheduler's queue (eica_async/_core/scheduler.py) -----------------------
+class DeadlineQueue:
+    """Entries ``(deadline, generation, handle)`` served in (deadline, insertion) order;
+    deadlines in seconds, compared as floats are (-0.0 ties with 0.0; NaN goes last)."""
+
+    def __init__(self) -> None: ...
+    def push(self, when: float, generation: int, handle: Any, /) -> None:
+        """Queue at ``when``, after the entries already there."""
+    def push_first(self, when: float, generation: int, handle: Any, /) -> None:
+        """Queue at ``when``, before the entries already there."""
+    def pop(self) -> tuple[float, int, Any]:
+        """The earliest entry, taken off; ``IndexError`` when empty."""
+    def __len__(self) -> int: ...

@@ -20,16 +20,15 @@ from __future__ import annotations
 
 import asyncio
 import functools
-import heapq
 import math
 from abc import ABC, abstractmethod
-from collections import deque
 from collections.abc import Awaitable, Callable
 from typing import TYPE_CHECKING
 
 import anyio
 import anyio.lowlevel
 
+from .._native import DeadlineQueue
 from .attention import slot_floor, slot_index, slot_of
 from .clock import Clock, VirtualClock
 
@@ -96,18 +95,14 @@ class Scheduler(ABC):
 
 
 class VirtualScheduler(Scheduler):
-    """Steps in (deadline, insertion) order. Many actors share a deadline (one grid per rate,
-    one ``now`` for every wake), so the queue is one FIFO bucket per distinct deadline and a
-    heap of the deadlines themselves: a bucket's insertion order is the tie-break, and the
-    heap compares plain floats, never tuples."""
+    """Steps in (deadline, insertion) order, from a native queue of ``(deadline, generation
+    or _WAKE, handle)`` (``_native.DeadlineQueue``): its pop and push are one call each where
+    a heap of deadlines, a dict of buckets and their float hashes took a dozen steps."""
 
     def __init__(self, clock: VirtualClock, failed: FailureFn) -> None:
         super().__init__(clock, failed)
         self.vclock = clock
-        #: the distinct deadlines queued, a heap; each has its bucket in ``_buckets``
-        self._deadlines: list[float] = []
-        #: deadline -> its entries ``(generation or _WAKE, handle)`` in insertion order
-        self._buckets: dict[float, deque[tuple[int, Handle]]] = {}
+        self._queue = DeadlineQueue()
         self.steps = 0
         #: work queued by control messages (runtime creation) that must start before the next step
         self.pending: list[object] = []
@@ -115,22 +110,14 @@ class VirtualScheduler(Scheduler):
         #: set by the node when an actor ended the run: ``run`` returns after the step
         self.stopped = False
 
-    def _push(self, when: float, gen: int, h: Handle) -> None:
-        self._bucket(when).append((gen, h))
-
     def reschedule(self, h: Handle) -> None:
         if h.ticking.period() is not None:
-            self._push(h.ticking.next_deadline, h.ticking.generation, h)
+            self._queue.push(h.ticking.next_deadline, h.ticking.generation, h)
 
     def wake(self, h: Handle) -> None:
         if not h.wake_pending:
             h.wake_pending = True
-            now = self.vclock._now
-            bucket = self._buckets.get(now)
-            if bucket is None:  # ``_bucket`` written out: wakes come as often as steps
-                bucket = self._buckets[now] = deque()
-                heapq.heappush(self._deadlines, now)
-            bucket.append((_WAKE, h))
+            self._queue.push(self.vclock._now, _WAKE, h)
 
     async def drive(self, h: Handle) -> None:
         self.reschedule(h)
@@ -138,26 +125,21 @@ class VirtualScheduler(Scheduler):
 
     async def run(self, until: float = math.inf) -> None:
         """Serve deadlines before ``until`` (virtual seconds); returns when none is left."""
-        deadlines, buckets, clock = self._deadlines, self._buckets, self.vclock
-        pop, push = heapq.heappop, heapq.heappush
+        queue, clock = self._queue, self.vclock
+        pop, push = queue.pop, queue.push
         step = self._step
         steps = self.steps
         try:
-            while deadlines and not self.stopped:
+            while queue and not self.stopped:
                 if self.pending and self.start_pending is not None:
                     await self.start_pending()
-                when = deadlines[0]
-                bucket = buckets[when]
-                gen, h = bucket.popleft()
-                if not bucket:  # its last entry: the deadline leaves the queue
-                    pop(deadlines)
-                    del buckets[when]
+                when, gen, h = pop()
                 t = h.ticking
                 periodic = gen != _WAKE
                 if h.is_dropped or (periodic and gen != t.generation):
                     continue
                 if when >= until:  # [start, until): a run of S seconds serves S * rate ticks
-                    self._bucket(when).appendleft((gen, h))  # first again at its deadline
+                    queue.push_first(when, gen, h)  # first again at its deadline
                     break
                 clock._now = when
                 if periodic or h.wake_pending:  # a periodic step serves a pending wake too
@@ -176,11 +158,7 @@ class VirtualScheduler(Scheduler):
                         if t.generation != gen:  # a change in the step rescheduled it
                             t.ticks += 1
                         elif (nxt := t.after_step(when, clock._now)) is not None:
-                            later = buckets.get(nxt)
-                            if later is None:
-                                later = buckets[nxt] = deque()
-                                push(deadlines, nxt)
-                            later.append((gen, h))
+                            push(nxt, gen, h)
                 steps += 1
                 if not steps & (_YIELD_EVERY - 1):
                     self.steps = steps
@@ -189,14 +167,6 @@ class VirtualScheduler(Scheduler):
             self.steps = steps
         if not self.stopped:
             clock.advance_to(until if math.isfinite(until) else clock.now())
-
-    def _bucket(self, when: float) -> deque[tuple[int, Handle]]:
-        """The bucket of deadline ``when``, made (and the deadline queued) if none."""
-        bucket = self._buckets.get(when)
-        if bucket is None:
-            bucket = self._buckets[when] = deque()
-            heapq.heappush(self._deadlines, when)
-        return bucket
 
 
 class RealScheduler(Scheduler):

@@ -5,6 +5,7 @@
 //! and a thin PyO3 wrapper in `py`, which turns Rust errors into Python exceptions.
 //! Nothing here may panic across the FFI boundary: wrappers return `PyResult`.
 
+pub mod agenda;
 pub mod attention;
 pub mod codec;
 pub mod crc16;
@@ -21,6 +22,8 @@ pub mod speech;
 
 #[cfg(feature = "python")]
 mod py;
+#[cfg(feature = "python")]
+mod py_agenda;
 #[cfg(feature = "python")]
 mod py_bus;
 #[cfg(feature = "python")]

@@ -26,5 +26,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     crate::py_safety::register(m)?;
     crate::py_mcap::register(m)?;
     crate::py_codec::register(m)?;
+    crate::py_agenda::register(m)?;
     Ok(())
 }
