@@ -38,11 +38,13 @@ impl DeadlineQueue {
         self.inner.push_first(when, (generation, handle));
     }
 
-    /// The earliest entry `(deadline, generation, handle)`, taken off; None when empty.
-    fn pop(&mut self) -> Option<(f64, i64, Py<PyAny>)> {
-        self.inner
-            .pop()
-            .map(|(when, (gen, handle))| (when, gen, handle))
+    /// The earliest entry `(deadline, generation, handle)`, taken off; `IndexError` when
+    /// empty (as `heapq.heappop`).
+    fn pop(&mut self) -> PyResult<(f64, i64, Py<PyAny>)> {
+        match self.inner.pop() {
+            Some((when, (gen, handle))) => Ok((when, gen, handle)),
+            None => Err(PyIndexError::new_err("pop from an empty DeadlineQueue")),
+        }
     }
 
     fn __len__(&self) -> usize {
