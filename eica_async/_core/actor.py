@@ -19,7 +19,7 @@ from .errors import PermissionDenied
 from .logs import get_logger
 from .messages import Action, Message, ReflexAction
 from .topics import ACTOR, Category, OptionalInput, Topic, category_of, intersects
-from .transport import Subscription
+from .transport import Arrival, Subscription
 
 if TYPE_CHECKING:
     import numpy as np
@@ -202,6 +202,17 @@ class Actor:
                                      on_push)
         self.inputs.append(stream)
         return stream
+
+    def on_arrival(self, topic: Topic[M], handler: Callable[[M], None]) -> Arrival[M]:
+        """Call ``handler(msg)`` for every message on ``topic`` as it arrives, with no step
+        between: over zenoh on its receiving thread, never while a step, handler or drain
+        of this node runs. It must not block; it may change the actor's state, publish,
+        call ``self.ctx.wake()`` and ``end_run`` (decision 0169)."""
+        arrival = Arrival(topic.msg_type, handler)
+        arrival.subscription = self.ctx.bus.transport.subscribe_inline(self.key(topic),
+                                                                       arrival.push)
+        self.closers.append(arrival)
+        return arrival
 
     def publish(self, topic: Topic[M], msg: M) -> None:
         """Publish an observation or percept on one of this kind's ``output_ports``; actions

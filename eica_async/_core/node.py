@@ -11,9 +11,12 @@ groups other nodes host, and re-announces it when those nodes come back
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import dataclasses
 import functools
 import math
+import threading
 import time
 import zlib
 from typing import TYPE_CHECKING, Any, cast
@@ -89,6 +92,9 @@ class Node:
         self.ended_by: str | None = None
         self.result: Any = None
         self._end_scope: anyio.CancelScope | None = None  # made on the loop, in _serve
+        #: the loop the node runs on and its thread (None: not on asyncio), for ``_on_loop``
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._loop_thread = 0
 
     # --- running -------------------------------------------------------------
     async def run(self, duration: float | None = None,
@@ -106,6 +112,8 @@ class Node:
             raise
 
     async def _run(self, duration: float | None, task_status: TaskStatus[None]) -> None:
+        with contextlib.suppress(RuntimeError):  # another anyio backend: no arrival threads
+            self._loop, self._loop_thread = asyncio.get_running_loop(), threading.get_ident()
         await self.transport.start()
         control = self.bus.transport.subscribe(self.bus.key(Category.CONTROL, "*"), self._control)
         watch = self.transport.watch_presence(self.bus.key(Category.ALIVE, "*"),
@@ -151,8 +159,20 @@ class Node:
                 await anyio.sleep_forever()
             await self.clock.sleep_until(until)
 
+    def _on_loop(self, fn: Any, *args: Any) -> None:
+        """``fn(*args)`` now on the loop's thread; from an arrival handler on a transport's
+        thread (``Actor.on_arrival``), at the loop's next pass, waking it for that."""
+        if self._loop is None or threading.get_ident() == self._loop_thread:
+            fn(*args)
+            return
+        with contextlib.suppress(RuntimeError):  # the loop has closed: the run is over
+            self._loop.call_soon_threadsafe(fn, *args)
+
     def end_run(self, actor: str, result: Any = None) -> None:
         """An actor ended the run (``Actor.end_run``): stop serving; the first call wins."""
+        self._on_loop(self._end_run, actor, result)
+
+    def _end_run(self, actor: str, result: Any) -> None:
         if self.ended_by is not None:
             return
         self.ended_by, self.result = actor, result
@@ -197,7 +217,10 @@ class Node:
                           next_deadline=self.clock.now())
         h = Handle(spec, cls, params, ctx, actor, ticking)
         ctx.due_ticks = ticking.due
-        ctx.wake = functools.partial(self.scheduler.wake, h)
+        # Real time: an arrival handler may wake its actor from a transport's thread.
+        ctx.wake = (functools.partial(self._on_loop, self.scheduler.wake, h)
+                    if isinstance(self.scheduler, RealScheduler)
+                    else functools.partial(self.scheduler.wake, h))
         ctx.end = self.end_run
         return h
 

@@ -3,7 +3,9 @@
 A transport moves messages between nodes. Handlers it calls always run on the
 node's event-loop thread, one at a time, so the delivery styles built on top
 (streams and latest-value slots, in ``bus``) need no locks; a transport whose
-library calls back on foreign threads hands samples over itself.
+library calls back on foreign threads hands samples over itself. An arrival handler
+(``subscribe_inline``) may instead run on the transport's own thread, but never beside
+the loop's work: one at a time still (decision 0169).
 
 Transports register as entry points of ``eica.transports`` (the name is the config's
 ``transport.kind``). The runtime knows none of them by name: it asks the class for its
@@ -17,7 +19,7 @@ import dataclasses
 import functools
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, Protocol, TypeVar
 
 from . import plugins
 from .errors import ConfigError, EicaError
@@ -36,6 +38,33 @@ PresenceHandler = Callable[[str, bool], None]
 
 class Subscription(Protocol):
     def close(self) -> None: ...
+
+
+M = TypeVar("M", bound=Message)
+
+
+class Arrival(Generic[M]):
+    """Calls ``handler(msg)`` for each message of one type as it arrives (``subscribe_inline``);
+    messages of another type are counted, not handled (as a slot's)."""
+
+    __slots__ = ("count", "handler", "msg_type", "subscription", "wrong_type")
+
+    def __init__(self, msg_type: type[M], handler: Callable[[M], None]) -> None:
+        self.msg_type, self.handler = msg_type, handler
+        self.count = 0
+        self.wrong_type = 0
+        self.subscription: Subscription | None = None
+
+    def push(self, _key: str, msg: Message) -> None:
+        if not isinstance(msg, self.msg_type):
+            self.wrong_type += 1
+            return
+        self.count += 1
+        self.handler(msg)
+
+    def close(self) -> None:
+        if self.subscription is not None:
+            self.subscription.close()
 
 
 @dataclasses.dataclass(slots=True)
@@ -124,6 +153,12 @@ class Transport(ABC):
     @abstractmethod
     def subscribe(self, keyexpr: str, handler: Handler) -> Subscription:
         """Call ``handler(key, msg)`` for every message on keys matching ``keyexpr``."""
+
+    def subscribe_inline(self, keyexpr: str, handler: Handler) -> Subscription:
+        """Like ``subscribe``, where the transport can call ``handler`` on its receiving
+        thread as a message arrives; it must then hold the node's loop off while the handler
+        runs (and the handler off while the loop runs). By default: ``subscribe``."""
+        return self.subscribe(keyexpr, handler)
 
     @abstractmethod
     def declare_presence(self, name: str) -> Subscription:

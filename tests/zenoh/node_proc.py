@@ -40,7 +40,8 @@ async def run(args: argparse.Namespace) -> None:
                 values = dict(msg.values) if isinstance(msg, Sample) else None
                 emit(event="msg", key=key, stamp=stamp, values=values, t=time.monotonic(),
                      stats=transport.counters())
-            transport.subscribe(args.subscribe, on_msg)
+            subscribe = transport.subscribe_inline if args.inline else transport.subscribe
+            subscribe(args.subscribe, on_msg)
         if args.echo:
             src, dst = args.echo.split("=")
             transport.subscribe(src, lambda _k, msg: transport.publish(dst, msg))
@@ -72,6 +73,8 @@ def main() -> int:
     parser.add_argument("--presence")
     parser.add_argument("--watch")
     parser.add_argument("--subscribe")
+    parser.add_argument("--inline", action="store_true",
+                        help="--subscribe with an arrival handler (on zenoh's thread)")
     parser.add_argument("--echo", help="SRC=DST: republish messages from SRC on DST")
     parser.add_argument("--publish")
     parser.add_argument("--rate", type=float, default=50.0)

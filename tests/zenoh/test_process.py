@@ -52,11 +52,13 @@ async def test_pubsub_and_presence_between_two_processes(spawn: Callable[..., Ch
         await transport.aclose()
 
 
+@pytest.mark.parametrize("inline", [False, True])
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_node_with_an_open_session_exits_promptly_on_signal(
-        spawn: Callable[..., Child], sig: signal.Signals) -> None:
+        spawn: Callable[..., Child], sig: signal.Signals, inline: bool) -> None:
     child = spawn(["--presence", "eica/t/actor/x", "--subscribe", "eica/t/**",
-                   "--publish", "eica/t/sensor/tick", "--rate", "200"])
+                   "--publish", "eica/t/sensor/tick", "--rate", "200",
+                   *(["--inline"] if inline else [])])
     child.expect(lambda e: e["event"] == "ready", PATIENCE_S)
     child.expect(lambda e: e["event"] == "msg", PATIENCE_S)  # it is busy: publishing to itself
     child.proc.send_signal(sig)
@@ -64,9 +66,11 @@ def test_a_node_with_an_open_session_exits_promptly_on_signal(
     child.expect(lambda e: e["event"] == "closed", PATIENCE_S)
 
 
-def test_a_process_that_forgets_to_close_its_session_still_exits() -> None:
+@pytest.mark.parametrize("subscribe", ["subscribe", "subscribe_inline"])
+def test_a_process_that_forgets_to_close_its_session_still_exits(subscribe: str) -> None:
     # zenoh-python's callback threads are non-daemon; without the transport's
-    # pre-join hook this script hangs forever at interpreter exit.
+    # pre-join hook this script hangs forever at interpreter exit. An arrival handler's
+    # thread may wait for the loop's lock then: the hook lets it go first.
     script = (
         "import anyio\n"
         "from eica_async._core.codec import Codec\n"
@@ -74,7 +78,7 @@ def test_a_process_that_forgets_to_close_its_session_still_exits() -> None:
         "async def main():\n"
         "    t = ZenohTransport(ZenohSettings(), Codec())\n"
         "    await t.start()\n"
-        "    t.subscribe('eica/**', lambda k, m: None)\n"
+        f"    t.{subscribe}('eica/**', lambda k, m: None)\n"
         "    t.declare_presence('eica/t/actor/forgetful')\n"
         "anyio.run(main)\n"
     )

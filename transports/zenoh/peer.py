@@ -57,6 +57,8 @@ WARMUP = 250     # 0.5 s of messages, unmeasured: links and the receivers settle
 ROUNDS = 3
 PAD = 24          # payload bytes beyond the fields: an encoded ping is 92 bytes
 SYSTEMS = ("eica", "inproc", "dora", "zraw", "zloop")
+#: asked for by name only: eica's receiver on a waking stream instead of ``on_arrival``
+EXTRA_SYSTEMS = ("eica_stream",)
 #: the floors: the same pipeline in plain zenoh-python, no eica (see ``_RAW_NODE``)
 FLOORS = ("zraw", "zloop")
 _ROUND_TIMEOUT_S = 120.0
@@ -113,10 +115,13 @@ class PeerSender(Process):
 class ReceiverParams:
     messages: int = MESSAGES
     warmup: int = WARMUP
+    #: note each ping as it arrives (``on_arrival``); False: a waking stream, drained by
+    #: the step (the way before decision 0169, kept to compare)
+    on_arrival: bool = True
 
 
 class PeerReceiver(Process):
-    """Wakes on every ``PeerPing``, notes its latency on the node clock; after
+    """Notes every ``PeerPing``'s latency on the node clock as it arrives; after
     ``messages`` measured ones ends the run with its figures."""
 
     Params: ClassVar[type[Any]] = ReceiverParams
@@ -125,7 +130,11 @@ class PeerReceiver(Process):
 
     async def on_start(self) -> None:
         self.started = time.monotonic()  # bench instrumentation only (start-up)
-        self.pings: Stream[PeerPing] = self.stream(PEER_PING, maxsize=8192, wake=True)
+        self.pings: Stream[PeerPing] | None = None
+        if self.params.on_arrival:
+            self.on_arrival(PEER_PING, self._note)
+        else:
+            self.pings = self.stream(PEER_PING, maxsize=8192, wake=True)
         self.latencies: list[float] = []
         self.seqs: list[int] = []
         self.sender_started = float("nan")
@@ -133,28 +142,32 @@ class PeerReceiver(Process):
         self.done = False
 
     async def step(self) -> None:
+        if self.pings is not None:
+            for ping in self.pings.drain():
+                self._note(ping)
+
+    def _note(self, ping: PeerPing) -> None:
+        if self.done:
+            return
+        now = self.now
         p: ReceiverParams = self.params
-        for ping in self.pings.drain():
-            if self.done:
-                return
-            now = self.now
-            self.sender_started = ping.started
-            if ping.seq <= p.warmup:
-                self.cpu0 = time.process_time()
-                continue
-            if not self.latencies and self.cpu0 == 0.0:  # no warm-up asked for
-                self.cpu0 = time.process_time()
-            self.latencies.append(now - ping.stamp)
-            self.seqs.append(ping.seq)
-            if len(self.latencies) >= p.messages:
-                self.done = True
-                cpu = time.process_time() - self.cpu0
-                self.end_run({
-                    "latencies_us": [round(x * 1e6, 1) for x in self.latencies],
-                    "seqs": self.seqs, "rx_cpu_s": cpu,
-                    "started": [self.started, self.sender_started],
-                    "dropped": self.pings.stats.dropped,
-                })
+        self.sender_started = ping.started
+        if ping.seq <= p.warmup:
+            self.cpu0 = time.process_time()
+            return
+        if not self.latencies and self.cpu0 == 0.0:  # no warm-up asked for
+            self.cpu0 = time.process_time()
+        self.latencies.append(now - ping.stamp)
+        self.seqs.append(ping.seq)
+        if len(self.latencies) >= p.messages:
+            self.done = True
+            cpu = time.process_time() - self.cpu0
+            self.end_run({
+                "latencies_us": [round(x * 1e6, 1) for x in self.latencies],
+                "seqs": self.seqs, "rx_cpu_s": cpu,
+                "started": [self.started, self.sender_started],
+                "dropped": self.pings.stats.dropped if self.pings is not None else 0,
+            })
 
 
 COMPONENTS = {"bench.peer_sender": PeerSender, "bench.peer_receiver": PeerReceiver}
@@ -342,7 +355,8 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _eica_config(inproc: bool, port: int, messages: int, warmup: int) -> str:
+def _eica_config(inproc: bool, port: int, messages: int, warmup: int,
+                 on_arrival: bool = True) -> str:
     if inproc:
         transport = '[transport]\nkind = "inproc"\n'
     else:
@@ -356,14 +370,15 @@ def _eica_config(inproc: bool, port: int, messages: int, warmup: int) -> str:
         '[[actors]]\nkind = "bench.peer_sender"\nname = "sender"\ngroup = "sender"\n'
         f'params = {{ pad = {PAD} }}\n\n'
         '[[actors]]\nkind = "bench.peer_receiver"\nname = "receiver"\ngroup = "receiver"\n'
-        f'params = {{ messages = {messages}, warmup = {warmup} }}\n')
+        f'params = {{ messages = {messages}, warmup = {warmup}, '
+        f'on_arrival = {str(on_arrival).lower()} }}\n')
 
 
 def run_eica(workdir: Path, messages: int, warmup: int, *, inproc: bool,
-             env: dict[str, str] | None = None) -> Run:
+             env: dict[str, str] | None = None, on_arrival: bool = True) -> Run:
     port = _free_port()
     cfg = workdir / ("inproc.toml" if inproc else "zenoh.toml")
-    cfg.write_text(_eica_config(inproc, port, messages, warmup), encoding="utf-8")
+    cfg.write_text(_eica_config(inproc, port, messages, warmup, on_arrival), encoding="utf-8")
     limit = messages / RATE_HZ + 60.0
     eica = [sys.executable, "-m", "eica_async"]
     if inproc:
@@ -582,6 +597,8 @@ def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WAR
     runners: dict[str, Callable[[Path], Run]] = {
         "eica": lambda d: run_eica(d, messages, warmup, inproc=False, env=env),
         "inproc": lambda d: run_eica(d, messages, warmup, inproc=True, env=env),
+        "eica_stream": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
+                                          on_arrival=False),
         "dora": lambda d: run_dora(d, messages, warmup, env=env),
         "zraw": lambda d: run_floor(d, messages, warmup, loop=False, env=env),
         "zloop": lambda d: run_floor(d, messages, warmup, loop=True, env=env),
@@ -606,7 +623,7 @@ def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WAR
                                "bytecode_cached": "PYTHONDONTWRITEBYTECODE" not in env}
     if why_not_dora is not None:
         figures["dora_missing"] = why_not_dora
-    for system in SYSTEMS:
+    for system in (*SYSTEMS, *(s for s in EXTRA_SYSTEMS if s in systems)):
         done = runs.get(system, [])
         keys = ("p50_us", "p99_us", "rx_cpu_us_per_msg", "startup_s", "tree_cpu_s")
         values: dict[str, list[float]] = {

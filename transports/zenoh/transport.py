@@ -6,7 +6,9 @@ so receivers can count what never arrived (sensor traffic dropped under
 congestion, anything lost while a link was down) without touching the payload.
 
 Zenoh callbacks run on zenoh's threads and only hand samples to the loop (see
-``handoff``); decoding and handlers run on the loop thread.
+``handoff``); decoding and handlers run on the loop thread. An arrival handler
+(``subscribe_inline``) is the exception: decoded and called on zenoh's callback thread,
+holding the loop's lock (``gate``), so that no hop to the loop comes between.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from eica_async import (
 )
 from eica_async.lowlevel import Handler, PresenceHandler, intersects, qos_of
 
+from .gate import WAIT_S, LoopGate
 from .handoff import Handoff, Inbox
 from .kind import ZenohKind
 from .settings import ZenohSettings
@@ -115,8 +118,51 @@ class _Subscription:
 
         return on_sample
 
+    def inline_callback(self, track: bool, gate: LoopGate) -> Callable[[zenoh.Sample], None]:
+        """The function zenoh calls for an arrival handler: count, decode and handle here on
+        zenoh's callback thread, holding the loop's lock; nothing is queued."""
+        fixed_key = None if any(c in self.keyexpr for c in "*$") else self.keyexpr
+        acquire, release, loop_thread = gate.lock.acquire, gate.lock.release, gate.loop_thread
+        handoff = self.inbox.handoff
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            if threading.get_ident() == loop_thread:  # never seen; the loop holds the lock
+                self._arrived(track, sample, fixed_key, handoff)
+                return
+            while not acquire(timeout=WAIT_S):
+                if self.closed:  # a close may wait for this thread: do not wait for the lock
+                    return
+            try:
+                self._arrived(track, sample, fixed_key, handoff)
+            finally:
+                release()
+
+        return on_sample
+
+    def _arrived(self, track: bool, sample: zenoh.Sample, fixed_key: str | None,
+                 handoff: Handoff) -> None:
+        """One sample for an arrival handler, as the drain would deliver it (under the lock)."""
+        if self.closed:
+            return
+        if track:
+            att = sample.attachment
+            raw = att.to_bytes() if att is not None else b""
+            if len(raw) == 16:
+                sender, seq = _ATTACHMENT.unpack(raw)
+                gaps = self.gaps
+                self._track(sender, seq, self.seen.get(sender))
+                if self.gaps != gaps:  # no drain comes to publish the totals
+                    self.owner._refresh_counts()
+        key = fixed_key or str(sample.key_expr)
+        try:
+            self.deliver(key, sample.payload.to_bytes())
+        except Exception:  # a handler's bug must not stall the transport (as in the drain)
+            handoff.handler_errors += 1
+            log.exception("handler failed", key=key)
+
     def _track(self, sender: bytes, seq: int, span: list[int] | None) -> None:
-        """A sender's first sample, a gap, or a reordered one (zenoh's thread only)."""
+        """A sender's first sample, a gap, or a reordered one (zenoh's thread only; the
+        arrival path sends every sample here)."""
         seen = self.seen
         if span is None:
             if len(seen) >= _MAX_TRACKED_SENDERS:
@@ -239,6 +285,9 @@ class ZenohTransport(ZenohKind):
         self._tracker: _Watch | None = None
         self._sender_id = os.urandom(6)
         self._closed = False
+        #: the loop's lock, taken when the first arrival handler subscribes (None: not yet;
+        #: False: this loop cannot be gated, arrival handlers run on the loop)
+        self._gate: LoopGate | bool | None = None
         #: counters and accounting as they stood when the transport closed
         self._final: tuple[dict[str, int], dict[str, Any]] | None = None
 
@@ -289,6 +338,9 @@ class ZenohTransport(ZenohKind):
             with anyio.move_on_after(CLOSE_S, shield=True):
                 await in_daemon_thread(session.close, None)
         self._handoff.unbind()
+        if isinstance(self._gate, LoopGate):
+            self._gate.release()
+        self._gate = None
         self._publishers.clear()
         self._subs.clear()
         self._watches.clear()
@@ -298,6 +350,10 @@ class ZenohTransport(ZenohKind):
     def _close_now(self) -> None:
         """Close the session synchronously (the interpreter is exiting)."""
         self._closed = True
+        for sub in self._subs:
+            sub.closed = True
+        if isinstance(self._gate, LoopGate):
+            self._gate.release_at_exit()
         session, self._session = self._session, None
         if session is not None:
             session.close()  # type: ignore[no-untyped-call]
@@ -373,6 +429,28 @@ class ZenohTransport(ZenohKind):
         try:
             sub.zsub = session.declare_subscriber(
                 keyexpr, sub.callback(self.settings.sequence_numbers))
+        except zenoh.ZError as exc:
+            raise TransportError(f"cannot subscribe to {keyexpr!r}: {exc}") from exc
+        self._subs.append(sub)
+        return sub
+
+    def subscribe_inline(self, keyexpr: str, handler: Handler) -> _Subscription:
+        """Like ``subscribe``, but ``handler`` runs on zenoh's callback thread as each sample
+        arrives, holding the loop's lock (``gate``): never beside the loop's own work. Where
+        the loop cannot be gated it runs on the loop, as ``subscribe``'s."""
+        session = self.session
+        if self._gate is None:
+            try:
+                loop = asyncio.get_running_loop()
+            except RuntimeError:  # not on a loop: nothing to gate
+                return self.subscribe(keyexpr, handler)
+            self._gate = LoopGate.of(loop) or False
+        if not isinstance(self._gate, LoopGate):
+            return self.subscribe(keyexpr, handler)
+        sub = _Subscription(self, keyexpr, handler, self._handoff.inboxes[qos_of(keyexpr)])
+        try:
+            sub.zsub = session.declare_subscriber(
+                keyexpr, sub.inline_callback(self.settings.sequence_numbers, self._gate))
         except zenoh.ZError as exc:
             raise TransportError(f"cannot subscribe to {keyexpr!r}: {exc}") from exc
         self._subs.append(sub)
