@@ -57,8 +57,9 @@ WARMUP = 250     # 0.5 s of messages, unmeasured: links and the receivers settle
 ROUNDS = 3
 PAD = 24          # payload bytes beyond the fields: an encoded ping is 92 bytes
 SYSTEMS = ("eica", "inproc", "dora", "zraw", "zloop")
-#: asked for by name only: eica's receiver on a waking stream instead of ``on_arrival``
-EXTRA_SYSTEMS = ("eica_stream",)
+#: asked for by name only: eica's receiver on a waking stream instead of ``on_arrival``;
+#: eica with exact timers (``timer_slack_s = 0``: the sender's ticks not grouped in slots)
+EXTRA_SYSTEMS = ("eica_stream", "eica_exact")
 #: the floors: the same pipeline in plain zenoh-python, no eica (see ``_RAW_NODE``)
 FLOORS = ("zraw", "zloop")
 _ROUND_TIMEOUT_S = 120.0
@@ -356,7 +357,7 @@ def _free_port() -> int:
 
 
 def _eica_config(inproc: bool, port: int, messages: int, warmup: int,
-                 on_arrival: bool = True) -> str:
+                 on_arrival: bool = True, slack_s: float | None = None) -> str:
     if inproc:
         transport = '[transport]\nkind = "inproc"\n'
     else:
@@ -366,7 +367,8 @@ def _eica_config(inproc: bool, port: int, messages: int, warmup: int,
             'multicast_scouting = false\n')
     return (
         '[swarm]\nrobot = "peerbench"\nname = "peer"\nseed = 1\n\n[clock]\nmode = "real"\n\n'
-        f'{transport}\n[scheduling]\nmin_period_s = 0.0005\n\n'
+        f'{transport}\n[scheduling]\nmin_period_s = 0.0005\n'
+        + (f'timer_slack_s = {slack_s}\n' if slack_s is not None else '') + '\n'
         '[[actors]]\nkind = "bench.peer_sender"\nname = "sender"\ngroup = "sender"\n'
         f'params = {{ pad = {PAD} }}\n\n'
         '[[actors]]\nkind = "bench.peer_receiver"\nname = "receiver"\ngroup = "receiver"\n'
@@ -375,10 +377,12 @@ def _eica_config(inproc: bool, port: int, messages: int, warmup: int,
 
 
 def run_eica(workdir: Path, messages: int, warmup: int, *, inproc: bool,
-             env: dict[str, str] | None = None, on_arrival: bool = True) -> Run:
+             env: dict[str, str] | None = None, on_arrival: bool = True,
+             slack_s: float | None = None) -> Run:
     port = _free_port()
     cfg = workdir / ("inproc.toml" if inproc else "zenoh.toml")
-    cfg.write_text(_eica_config(inproc, port, messages, warmup, on_arrival), encoding="utf-8")
+    cfg.write_text(_eica_config(inproc, port, messages, warmup, on_arrival, slack_s),
+                   encoding="utf-8")
     limit = messages / RATE_HZ + 60.0
     eica = [sys.executable, "-m", "eica_async"]
     if inproc:
@@ -599,6 +603,8 @@ def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WAR
         "inproc": lambda d: run_eica(d, messages, warmup, inproc=True, env=env),
         "eica_stream": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
                                           on_arrival=False),
+        "eica_exact": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
+                                         slack_s=0.0),
         "dora": lambda d: run_dora(d, messages, warmup, env=env),
         "zraw": lambda d: run_floor(d, messages, warmup, loop=False, env=env),
         "zloop": lambda d: run_floor(d, messages, warmup, loop=True, env=env),
