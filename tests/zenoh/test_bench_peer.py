@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
@@ -59,3 +60,19 @@ def test_the_receiver_ends_the_run_with_its_figures() -> None:
     assert node.clock.now() < 1.0  # it ended the run at once, not after the 60 s
     # one node clock: a message's latency is what virtual time says (no time passes)
     assert node.result["latencies_us"] == [0.0] * 10
+
+
+@pytest.mark.parametrize(("on_arrival", "slack_s"), [(True, None), (False, None), (True, 0.0)])
+def test_the_eica_configs_of_the_opt_in_systems_load(on_arrival: bool, slack_s: float | None,
+                                                     tmp_path: Path) -> None:
+    """``eica_stream`` (the waking stream) and ``eica_exact`` (exact timers) differ from
+    ``eica`` only in their config: the receiver's ``on_arrival`` and the timer slack."""
+    from eica_async import ComponentRegistry, load_config
+
+    path = tmp_path / "peer.toml"
+    path.write_text(peer._eica_config(False, 7447, 20, 5, on_arrival, slack_s),
+                    encoding="utf-8")
+    config = load_config(path, ComponentRegistry(peer.COMPONENTS))
+    receiver = next(a for a in config.actors if a.name == "receiver")
+    assert receiver.params["on_arrival"] is on_arrival
+    assert config.scheduling.timer_slack_s == (0.005 if slack_s is None else slack_s)
