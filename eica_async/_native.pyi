@@ -337,14 +337,14 @@ class HeadStream:
         one. Returns ``(pose, rms, n_used, rejected)``: pose ``(position (3,), rotation (3,
         3), cross-covariance (3, 3))`` or None, rms the RMS residual in m (NaN without a
         pose), rejected the dropped outlier's index or -1. ``ValueError`` for another shape."""
-    def step(self, positions: list[npt.NDArray[np.float32] | _F64],
-             valid: list[npt.NDArray[np.bool_]], now: float
+    def step(self, frames: Iterable[_Frame], now: float
              ) -> tuple[float, tuple[_Vec3, _Vec3] | None] | None:
-        """One step at ``now`` s on the frames since the last: per frame the markers'
-        positions (M, 3) float32/float64, m, the head's N markers first, and their validity
-        (M,) bool. Fits the frames' mean. None before any pose; ``(measured, None)`` when the
-        held pose (fitted at ``measured`` s) is stale; else ``(measured, (position m, unit
-        line of sight))`` low-passed. ``ValueError`` naming the frame for a bad shape."""
+        """One step at ``now`` s on the marker frames since the last: per frame the markers'
+        ``positions`` (M, 3) float32/float64, m, the head's N markers first, and their
+        ``valid`` (M,) bool. Fits the frames' mean. None before any pose; ``(measured,
+        None)`` when the held pose (fitted at ``measured`` s) is stale; else ``(measured,
+        (position m, unit line of sight))`` low-passed. ``ValueError`` naming the frame for
+        a bad shape, ``TypeError`` for arrays of another kind."""
     def smooth(self, position: _Vec3, direction: _Vec3, now: float) -> tuple[_Vec3, _Vec3]:
         """The low-pass of a pose from elsewhere (a head-pose tracker): m, unit vector."""
     def restart(self) -> None:

@@ -165,7 +165,7 @@ class HumanHead(Process):
         if not p.average_frames:
             frames = frames[-1:]
         try:
-            out = core.step([f.positions for f in frames], [f.valid for f in frames], now)
+            out = core.step(frames, now)
         except (ValueError, TypeError) as exc:  # a frame of the wrong shape or dtype
             raise GazeInputError(f"HumanHead: {exc}") from None
         if out is None:

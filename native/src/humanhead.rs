@@ -159,31 +159,45 @@ pub fn blend_direction(old: &Vector3<f64>, new: &Vector3<f64>, a: f64) -> Vector
     d / if norm == 0.0 { 1.0 } else { norm }
 }
 
-/// Per marker (the first `rows` of each frame), the mean of its valid samples over the
-/// frames, and whether it has one. `frames` holds one marker-major coordinate slice (3 per
-/// marker) and one validity slice per frame, each at least `rows` markers long.
-pub fn mean_markers<T: Copy + Into<f64>>(
-    frames: &[(&[T], &[bool])],
-    rows: usize,
-) -> (Vec<Vector3<f64>>, Vec<bool>) {
-    let mut total = vec![Vector3::zeros(); rows];
-    let mut count = vec![0u32; rows];
-    for (pos, ok) in frames {
-        for m in 0..rows {
+/// Per marker (the first `rows` of each frame), the sum and count of its valid samples over
+/// the frames added so far: their mean is what Human-Head fits.
+#[derive(Clone, Debug)]
+pub struct MarkerSums {
+    total: Vec<Vector3<f64>>,
+    count: Vec<u32>,
+}
+
+impl MarkerSums {
+    pub fn new(rows: usize) -> Self {
+        MarkerSums {
+            total: vec![Vector3::zeros(); rows],
+            count: vec![0; rows],
+        }
+    }
+
+    /// One frame: its marker-major coordinates (3 per marker) and validity, each at least
+    /// `rows` markers long (the rows after them are not read).
+    pub fn add<T: Copy + Into<f64>>(&mut self, pos: &[T], ok: &[bool]) {
+        for (m, (total, count)) in self.total.iter_mut().zip(&mut self.count).enumerate() {
             if ok[m] {
-                count[m] += 1;
-                for (k, c) in total[m].iter_mut().enumerate() {
+                *count += 1;
+                for (k, c) in total.iter_mut().enumerate() {
                     *c += pos[3 * m + k].into();
                 }
             }
         }
     }
-    let mean = total
-        .iter()
-        .zip(&count)
-        .map(|(t, &c)| t / f64::from(c)) // 0 / 0: NaN, a missing marker
-        .collect();
-    (mean, count.iter().map(|&c| c > 0).collect())
+
+    /// Per marker the mean of its valid samples, and whether it has one.
+    pub fn mean(&self) -> (Vec<Vector3<f64>>, Vec<bool>) {
+        let mean = self
+            .total
+            .iter()
+            .zip(&self.count)
+            .map(|(t, &c)| t / f64::from(c)) // 0 / 0: NaN, a missing marker
+            .collect();
+        (mean, self.count.iter().map(|&c| c > 0).collect())
+    }
 }
 
 /// Counts of what a stream of frames gave.
@@ -302,14 +316,14 @@ mod tests {
     fn the_mean_leaves_out_invalid_samples_and_marks_markers_never_seen() {
         let a = [1.0f32, 2.0, 3.0, 9.0, 9.0, 9.0];
         let b = [3.0f32, 4.0, 5.0, 7.0, 7.0, 7.0];
-        let (mean, ok) = mean_markers(
-            &[(&a[..], &[true, false][..]), (&b[..], &[true, false][..])],
-            2,
-        );
+        let mut sums = MarkerSums::new(2);
+        sums.add(&a, &[true, false, true]);
+        sums.add(&b, &[true, false]);
+        let (mean, ok) = sums.mean();
         assert_eq!(mean[0], Vector3::new(2.0, 3.0, 4.0));
         assert!(mean[1].x.is_nan());
         assert_eq!(ok, vec![true, false]);
-        let (none, ok) = mean_markers::<f64>(&[], 1);
+        let (none, ok) = MarkerSums::new(1).mean();
         assert!(none[0].x.is_nan() && !ok[0]);
     }
 

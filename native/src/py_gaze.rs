@@ -11,12 +11,12 @@ use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 
 use crate::gazemap::{FocusParams, MapParams};
 use crate::head::{self, FitParams, HeadModel};
-use crate::humanhead::{mean_markers, SmoothParams, Step};
+use crate::humanhead::{MarkerSums, SmoothParams, Step};
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<HeadStream>()?;
@@ -78,9 +78,6 @@ fn polar_rotation<'py>(
 
 // --- Human-Head's step (native/src/humanhead.rs) ---------------------------------------
 
-/// One frame's marker coordinates: float32 (as the player and recordings carry them) or
-/// float64. Read by copy (`to_owned_array`): a frame is 84 numbers, and a copy costs less
-/// than registering a borrow of each array.
 /// A block of sound samples: float32 or float64, widened to f64 exactly.
 #[derive(FromPyObject)]
 enum Samples<'py> {
@@ -88,52 +85,69 @@ enum Samples<'py> {
     F64(Bound<'py, PyArray1<f64>>),
 }
 
+/// One frame's marker coordinates: float32 (as the player and recordings carry them) or
+/// float64.
 #[derive(FromPyObject)]
 enum Coords<'py> {
     F32(Bound<'py, PyArray2<f32>>),
     F64(Bound<'py, PyArray2<f64>>),
 }
 
-/// The first `rows` markers of one frame as marker-major f64 coordinates, and their
-/// validity; a ValueError naming the frame for a shape that has fewer rows or not 3 columns.
-fn frame_rows(
-    coords: &Coords<'_>,
+/// A marker frame's arrays (`MarkerFrame.positions`, `.valid`): a TypeError naming the
+/// frame for arrays of another kind.
+fn frame_arrays<'py>(
+    frame: &Bound<'py, PyAny>,
+    k: usize,
+) -> PyResult<(Coords<'py>, Bound<'py, PyArray1<bool>>)> {
+    let py = frame.py();
+    let positions = frame
+        .getattr(pyo3::intern!(py, "positions"))?
+        .extract()
+        .map_err(|_| {
+            PyTypeError::new_err(format!(
+                "frames[{k}].positions: expected a float32 or float64 array of shape (M, 3)"
+            ))
+        })?;
+    let valid = frame
+        .getattr(pyo3::intern!(py, "valid"))?
+        .cast_into::<PyArray1<bool>>()
+        .map_err(|_| {
+            PyTypeError::new_err(format!("frames[{k}].valid: expected a bool array (M,)"))
+        })?;
+    Ok((positions, valid))
+}
+
+/// Adds the first `rows` markers of frame `k` to `sums`; a ValueError naming the frame for
+/// a shape with fewer rows or not 3 columns. Each array is read by one copy (`to_vec`, or
+/// through ndarray when it is not contiguous), not element by element (decision 0167).
+fn add_frame<T: numpy::Element + Copy + Into<f64>>(
+    sums: &mut MarkerSums,
+    coords: &Bound<'_, PyArray2<T>>,
     valid: &Bound<'_, PyArray1<bool>>,
     rows: usize,
     k: usize,
-) -> PyResult<(Vec<f64>, Vec<bool>)> {
-    fn take<T: Copy + Into<f64>>(a: &ArrayView2<'_, T>, rows: usize) -> Option<Vec<f64>> {
-        if a.ncols() != 3 || a.nrows() < rows {
-            return None;
-        }
-        // sized once: a frame's rows are copied without the vector growing
-        let mut out = Vec::with_capacity(3 * rows);
-        for r in a.rows().into_iter().take(rows) {
-            out.extend(r.iter().map(|&c| c.into()));
-        }
-        Some(out)
+) -> PyResult<()> {
+    let shape = coords.shape();
+    if shape[1] != 3 || shape[0] < rows {
+        return Err(PyValueError::new_err(format!(
+            "frames[{k}].positions: expected shape (M >= {rows}, 3), got {shape:?}"
+        )));
     }
-    let (got, nrows) = match coords {
-        Coords::F32(a) => (take(&a.to_owned_array().view(), rows), a.shape()[0]),
-        Coords::F64(a) => (take(&a.to_owned_array().view(), rows), a.shape()[0]),
-    };
-    let v = valid.to_owned_array();
-    match got {
-        Some(pos) if v.len() == nrows => Ok((pos, v.iter().take(rows).copied().collect())),
-        Some(_) => Err(PyValueError::new_err(format!(
-            "frames[{k}].valid: expected shape ({nrows},), got {:?}",
-            v.shape()
-        ))),
-        None => {
-            let shape = match coords {
-                Coords::F32(a) => a.shape().to_vec(),
-                Coords::F64(a) => a.shape().to_vec(),
-            };
-            Err(PyValueError::new_err(format!(
-                "frames[{k}].positions: expected shape (M >= {rows}, 3), got {shape:?}"
-            )))
-        }
+    if valid.len() != shape[0] {
+        return Err(PyValueError::new_err(format!(
+            "frames[{k}].valid: expected shape ({},), got {:?}",
+            shape[0],
+            valid.shape()
+        )));
     }
+    let xyz = coords
+        .to_vec()
+        .unwrap_or_else(|_| coords.to_owned_array().iter().copied().collect());
+    let ok = valid
+        .to_vec()
+        .unwrap_or_else(|_| valid.to_owned_array().to_vec());
+    sums.add(&xyz, &ok);
+    Ok(())
 }
 
 fn tuple3(v: &Vector3<f64>) -> (f64, f64, f64) {
@@ -247,37 +261,22 @@ impl HeadStream {
         ))
     }
 
-    /// One Human-Head step at `now` s on the frames received since the last one: per frame
-    /// its markers' positions (M, 3) float32 or float64, m, the head's N markers first, and
-    /// their validity (M,) bool. The frames' mean (per marker, over its valid samples) is
-    /// fitted. Returns None before any pose, ``(measured, None)`` when the held pose (fitted
-    /// at ``measured`` s) is older than ``stale_after_s``, else ``(measured, (position,
-    /// line of sight))`` low-passed, m and a unit vector.
-    fn step(
-        &mut self,
-        positions: Vec<Coords<'_>>,
-        valid: Vec<Bound<'_, PyArray1<bool>>>,
-        now: f64,
-    ) -> PyResult<StepOut> {
-        if positions.len() != valid.len() {
-            return Err(PyValueError::new_err(format!(
-                "step: {} position arrays for {} validity arrays",
-                positions.len(),
-                valid.len()
-            )));
-        }
+    /// One Human-Head step at `now` s on the marker frames received since the last one
+    /// (`MarkerFrame`s: `positions` (M, 3) float32 or float64, m, the head's N markers first,
+    /// and their validity `valid` (M,) bool). The frames' mean (per marker, over its valid
+    /// samples) is fitted. Returns None before any pose, ``(measured, None)`` when the held
+    /// pose (fitted at ``measured`` s) is older than ``stale_after_s``, else ``(measured,
+    /// (position, line of sight))`` low-passed, m and a unit vector.
+    fn step(&mut self, frames: &Bound<'_, PyAny>, now: f64) -> PyResult<StepOut> {
         let n = self.inner.markers();
-        let rows = positions
-            .iter()
-            .zip(&valid)
-            .enumerate()
-            .map(|(k, (p, v))| frame_rows(p, v, n, k))
-            .collect::<PyResult<Vec<_>>>()?;
-        let frames: Vec<(&[f64], &[bool])> = rows
-            .iter()
-            .map(|(p, v)| (p.as_slice(), v.as_slice()))
-            .collect();
-        let (mean, ok) = mean_markers(&frames, n);
+        let mut sums = MarkerSums::new(n);
+        for (k, frame) in frames.try_iter()?.enumerate() {
+            match frame_arrays(&frame?, k)? {
+                (Coords::F32(a), valid) => add_frame(&mut sums, &a, &valid, n, k)?,
+                (Coords::F64(a), valid) => add_frame(&mut sums, &a, &valid, n, k)?,
+            }
+        }
+        let (mean, ok) = sums.mean();
         Ok(match self.inner.step(&mean, Some(&ok), now) {
             Step::NoPose => None,
             Step::Stale(measured) => Some((measured, None)),

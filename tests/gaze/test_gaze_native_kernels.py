@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 from actors.gaze import GazeInputError, HeadFitParams
 from actors.gaze.gazefocus import GazeFocusParams, gaze_focus
 from actors.gaze.gazemap import GazeMap, GazeMapParams
+from actors.gaze.messages import MarkerFrame
 from eica_async import native as _native
 from tests.gaze import oracle_gazefocus, oracle_gazemap
 from tests.gaze.oracle_humanhead import OracleHumanHead
@@ -63,6 +64,10 @@ def _frames(rng: np.random.Generator, n_frames: int, t: float, noise: float, dro
     return positions, valid
 
 
+def _as_frames(positions: list[np.ndarray], valid: list[np.ndarray]) -> list[MarkerFrame]:
+    return [MarkerFrame(0.0, p, v) for p, v in zip(positions, valid, strict=True)]
+
+
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), noise=st.sampled_from([0.0, 1e-3, 5e-3, 2e-2]),
        drop=st.sampled_from([0.0, 0.2, 0.6, 0.95]),
@@ -79,7 +84,8 @@ def test_native_human_head_step_equals_the_oracle(seed: int, noise: float, drop:
     for _ in range(40):
         now += float(rng.choice([0.02, 0.02, 0.02, 0.3, 0.7]))  # gaps make held and stale poses
         positions, valid = _frames(rng, int(rng.integers(1, 12)), now, noise, drop)
-        got, want = native.step(positions, valid, now), oracle.step(positions, valid, now)
+        got = native.step(_as_frames(positions, valid), now)
+        want = oracle.step(positions, valid, now)
         assert (got is None) == (want is None)
         if got is None or want is None:
             continue
@@ -103,7 +109,7 @@ def test_any_frame_gives_a_unit_line_of_sight_or_none_never_a_crash(
     stream = _stream(HeadFitParams())
     with np.errstate(over="ignore", invalid="ignore"):
         pos = np.array(values).reshape(28, 3).astype(np.float32)
-    out = stream.step([pos] * frames, [np.array(flags)] * frames, 1.0)
+    out = stream.step(_as_frames([pos] * frames, [np.array(flags)] * frames), 1.0)
     if out is not None and out[1] is not None:
         position, direction = out[1]
         assert all(math.isfinite(c) for c in direction)
@@ -115,15 +121,26 @@ def test_bad_frames_are_refused_with_their_shape() -> None:
     stream = _stream(HeadFitParams())
     good, ok = np.zeros((28, 3), np.float32), np.ones(28, bool)
     with pytest.raises(ValueError, match=r"frames\[1\].positions: expected shape \(M >= 8, 3\)"):
-        stream.step([good, np.zeros((5, 3), np.float32)], [ok, ok], 0.0)
+        stream.step(_as_frames([good, np.zeros((5, 3), np.float32)], [ok, ok]), 0.0)
     with pytest.raises(ValueError, match=r"frames\[0\].valid: expected shape \(28,\)"):
-        stream.step([good], [np.ones(27, bool)], 0.0)
-    with pytest.raises(ValueError, match="2 position arrays for 1 validity arrays"):
-        stream.step([good, good], [ok], 0.0)
-    with pytest.raises(TypeError):
-        stream.step([np.zeros((28, 3), np.int64)], [ok], 0.0)
+        stream.step(_as_frames([good], [np.ones(27, bool)]), 0.0)
+    with pytest.raises(TypeError, match=r"frames\[0\].positions: expected a float32 or float64"):
+        stream.step(_as_frames([np.zeros((28, 3), np.int64)], [ok]), 0.0)
+    with pytest.raises(TypeError, match=r"frames\[1\].valid: expected a bool array"):
+        stream.step(_as_frames([good, good], [ok, ok.astype(np.int8)]), 0.0)
+    with pytest.raises(AttributeError):
+        stream.step([good], 0.0)  # arrays, not frames
     assert stream.counts() == (0, 0, 0, 0)  # nothing refused was counted as a frame
-    assert stream.step([], [], 0.0) is None  # no frame: no pose (nothing fitted)
+    assert stream.step([], 0.0) is None  # no frame: no pose (nothing fitted)
+
+
+def test_a_frame_that_is_not_contiguous_reads_as_its_copy() -> None:
+    rng = np.random.default_rng(3)
+    positions, valid = _frames(rng, 3, 0.5, 1e-3, 0.2)
+    wide = [np.repeat(p, 2, axis=0)[::2] for p in positions]  # the same rows, strided
+    assert not wide[0].flags.c_contiguous
+    a, b = _stream(HeadFitParams()), _stream(HeadFitParams())
+    assert a.step(_as_frames(wide, valid), 0.5) == b.step(_as_frames(positions, valid), 0.5)
 
 
 # --- Gaze-Map's step ----------------------------------------------------------------------
