@@ -33,7 +33,8 @@ def _close(a: Any, b: Any, tol: float = 1e-9) -> bool:
     if x.shape != y.shape:
         return False
     same_nan = np.isnan(x) == np.isnan(y)
-    ok = np.isnan(x) | (x == y) | (np.abs(x - y) <= tol * np.maximum(1.0, np.abs(y)))
+    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf, huge - -huge: (x == y) decides
+        ok = np.isnan(x) | (x == y) | (np.abs(x - y) <= tol * np.maximum(1.0, np.abs(y)))
     return bool(same_nan.all() and ok.all())
 
 
