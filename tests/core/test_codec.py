@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import time
+import tracemalloc
 import types
 import typing
 from typing import Any
@@ -109,11 +109,18 @@ HOSTILE = {
 
 
 @pytest.mark.parametrize("payload", list(HOSTILE.values()), ids=list(HOSTILE))
-def test_hostile_payloads_are_rejected_fast(payload: bytes) -> None:
-    t0 = time.perf_counter()
-    with pytest.raises(CodecError):
-        Codec().decode(payload)
-    assert time.perf_counter() - t0 < 0.5  # generous: it must not try to allocate 2^32 items
+def test_hostile_payloads_are_rejected_without_allocating_their_claims(payload: bytes) -> None:
+    # A header claiming 2^32 items must be refused before anything that size is allocated;
+    # the peak of Python's allocators says so on a loaded machine, where a time bound would not.
+    codec = Codec()
+    tracemalloc.start()
+    try:
+        with pytest.raises(CodecError):
+            codec.decode(payload)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 1 << 20
 
 
 def _action_map(**override: Any) -> bytes:
