@@ -970,4 +970,57 @@ mod timing {
         }
         std::hint::black_box(junk);
     }
+
+    /// This thread's CPU time so far, ns (the scheduler's own account of it).
+    fn thread_cpu_ns() -> f64 {
+        let stat = std::fs::read_to_string("/proc/thread-self/schedstat").unwrap();
+        stat.split_whitespace().next().unwrap().parse().unwrap()
+    }
+
+    /// `cargo test --release --lib -- --ignored --nocapture master_paced_natively`: the
+    /// cycle at 200 Hz in real time with the pacing in Rust (sleep to each next deadline),
+    /// and the same loop with no cycle: % of a core, the median of twelve 0.25 s windows,
+    /// as `eica bench servo-line` reads its Python-paced loop (a figure for decision 0147's
+    /// proposal, not an assertion).
+    #[test]
+    #[ignore]
+    fn master_paced_natively() {
+        let specs: Vec<ServoSpec> = (1..=11).map(|i| ServoSpec::test(i, 0, 4095)).collect();
+        let mut bus = Bus::new(&specs, 0.005);
+        let mut link = SimLink::new(2_000_000);
+        let mut port = SimPort {
+            link: &mut link,
+            bus: &mut bus,
+        };
+        let ids: Vec<u8> = (1..=11).collect();
+        let mut m = Master::new(&mut port, &ids, 0.005, 0.0005, 0.0).unwrap();
+        let mut k = 0u32;
+        for with_cycle in [false, true, false, true] {
+            let start = std::time::Instant::now();
+            let first = k;
+            let mut shares = Vec::new();
+            for _ in 0..12 {
+                let (wall0, cpu0) = (std::time::Instant::now(), thread_cpu_ns());
+                for _ in 0..50 {
+                    if with_cycle {
+                        let g: Vec<i32> = (0..11).map(|j| 1000 + (k as i32 + j) % 2000).collect();
+                        let r = m.cycle(&mut port, f64::from(k) * 0.005, Some(&g), None);
+                        std::hint::black_box(r.unwrap());
+                    }
+                    k += 1;
+                    let due =
+                        start + std::time::Duration::from_secs_f64(f64::from(k - first) * 0.005);
+                    let now = std::time::Instant::now();
+                    if due > now {
+                        std::thread::sleep(due - now);
+                    }
+                }
+                let cpu = (thread_cpu_ns() - cpu0) * 1e-9;
+                shares.push(100.0 * cpu / wall0.elapsed().as_secs_f64());
+            }
+            shares.sort_by(f64::total_cmp);
+            let median = (shares[5] + shares[6]) / 2.0;
+            println!("cycle {with_cycle}: {median:.3}% of a core");
+        }
+    }
 }
