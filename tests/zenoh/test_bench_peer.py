@@ -65,8 +65,8 @@ def test_the_receiver_ends_the_run_with_its_figures() -> None:
 @pytest.mark.parametrize(("on_arrival", "slack_s"), [(True, None), (False, None), (True, 0.0)])
 def test_the_eica_configs_of_the_opt_in_systems_load(on_arrival: bool, slack_s: float | None,
                                                      tmp_path: Path) -> None:
-    """``eica_stream`` (the waking stream) and ``eica_exact`` (exact timers) differ from
-    ``eica`` only in their config: the receiver's ``on_arrival`` and the timer slack."""
+    """``eica_stream`` (the waking stream) and ``eica_slack`` (the default timer slack)
+    differ from ``eica`` only in their config: the receiver's ``on_arrival`` and the slack."""
     from eica_async import ComponentRegistry, load_config
 
     path = tmp_path / "peer.toml"

@@ -25,6 +25,11 @@ loop at each end (the sender on a loop timer; the callback hands each sample to 
 through an eventfd and a task wakes for it): what an asyncio runtime on zenoh-python
 starts from.
 
+Pacing: eica's configs set ``timer_slack_s = 0``, so the sender publishes one ping every
+2 ms as dora's timer and zraw's thread do. Under the runtime's default slack (decision
+0217) a 500 Hz actor's ticks fall two or three to a 5 ms slot, which is another pipeline:
+bursts, stamped after the slack's delay. That one runs on request as ``eica_slack``.
+
 Figures per system: p50/p99 latency (us), the receiver process's CPU per measured
 message (us; in one process that CPU includes the sender's), start-up (s), and the
 CPU of the whole process tree (s: every process the command started, waited for).
@@ -58,8 +63,10 @@ ROUNDS = 3
 PAD = 24          # payload bytes beyond the fields: an encoded ping is 92 bytes
 SYSTEMS = ("eica", "inproc", "dora", "zraw", "zloop")
 #: asked for by name only: eica's receiver on a waking stream instead of ``on_arrival``;
-#: eica with exact timers (``timer_slack_s = 0``: the sender's ticks not grouped in slots)
-EXTRA_SYSTEMS = ("eica_stream", "eica_exact")
+#: eica under the default timer slack (the sender's ticks grouped in 5 ms slots)
+EXTRA_SYSTEMS = ("eica_stream", "eica_slack")
+#: the timer slack of the bench's eica configs: none, a sender evenly paced (see above)
+EVEN_PACING_S = 0.0
 #: the floors: the same pipeline in plain zenoh-python, no eica (see ``_RAW_NODE``)
 FLOORS = ("zraw", "zloop")
 _ROUND_TIMEOUT_S = 120.0
@@ -599,12 +606,13 @@ def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WAR
     env = child_env(bytecode)
     compile_sources(env)
     runners: dict[str, Callable[[Path], Run]] = {
-        "eica": lambda d: run_eica(d, messages, warmup, inproc=False, env=env),
-        "inproc": lambda d: run_eica(d, messages, warmup, inproc=True, env=env),
+        "eica": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
+                                   slack_s=EVEN_PACING_S),
+        "inproc": lambda d: run_eica(d, messages, warmup, inproc=True, env=env,
+                                     slack_s=EVEN_PACING_S),
         "eica_stream": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
-                                          on_arrival=False),
-        "eica_exact": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
-                                         slack_s=0.0),
+                                          on_arrival=False, slack_s=EVEN_PACING_S),
+        "eica_slack": lambda d: run_eica(d, messages, warmup, inproc=False, env=env),
         "dora": lambda d: run_dora(d, messages, warmup, env=env),
         "zraw": lambda d: run_floor(d, messages, warmup, loop=False, env=env),
         "zloop": lambda d: run_floor(d, messages, warmup, loop=True, env=env),
