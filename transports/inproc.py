@@ -87,17 +87,13 @@ class InProcTransport(Transport):
         self._closed = False
 
     def publish(self, key: str, msg: Message, qos: QoS = QoS.DEFAULT) -> None:
-        route = self._routes.get(key)
-        if route is None:  # closing clears the routes, so a closed transport comes here
-            if self._closed:
-                raise ClosedError("transport closed")
-            route = self._routes[key] = tuple(
-                s.handler for s in self._subs if intersects(s.keyexpr, key))
+        try:
+            route = self._routes[key]
+        except KeyError:
+            route = self._route(key)
         stats = self.stats
         stats.published += 1
-        if not route:
-            return
-        if self.roundtrip:
+        if self.roundtrip and route:  # nobody listening: nothing to encode
             decoded = self._roundtrip(msg)
             if decoded is None:
                 return
@@ -105,6 +101,14 @@ class InProcTransport(Transport):
         for handler in route:
             handler(key, msg)
         stats.delivered += len(route)
+
+    def _route(self, key: str) -> tuple[Handler, ...]:
+        """The handlers of the subscriptions matching ``key``, kept until they change."""
+        if self._closed:  # closing clears the routes, so a closed transport comes here
+            raise ClosedError("transport closed")
+        route = self._routes[key] = tuple(
+            s.handler for s in self._subs if intersects(s.keyexpr, key))
+        return route
 
     def publish_bytes(self, key: str, payload: bytes) -> None:
         """Deliver a raw payload as a foreign publisher would (tests, recorders)."""

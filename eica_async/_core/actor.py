@@ -101,6 +101,7 @@ class ActorContext:
 
 
 _ACTION_CATEGORIES = frozenset({Category.ACTION, Category.REFLEX})
+_ACTION_TYPES = (Action, ReflexAction)
 
 
 class Actor:
@@ -220,17 +221,22 @@ class Actor:
         key = self.key(topic)
         if key not in self._declared:
             self._check_declared(topic, key)
-        if isinstance(msg, Action | ReflexAction) or category_of(key) in _ACTION_CATEGORIES:
-            raise PermissionDenied(
-                f"{self.name}: a {self.kind.value} cannot publish actions; "
-                "only motor plans (act) and reflexes (react) can")
+        if isinstance(msg, _ACTION_TYPES):
+            raise self._no_actions()
         self.ctx.bus.publish(key, msg)
+
+    def _no_actions(self) -> PermissionDenied:
+        return PermissionDenied(
+            f"{self.name}: a {self.kind.value} cannot publish actions; "
+            "only motor plans (act) and reflexes (react) can")
 
     def _check_declared(self, topic: Topic[Any], key: str) -> None:
         """``topic`` must be one of the kind's outputs, so the graph drawn from the
-        declarations (``eica graph``) is the graph that runs."""
+        declarations (``eica graph``) is the graph that runs; and not an action's."""
         _, outputs = type(self).ports(self.params)
         if any(intersects(self.key(out), key) for out in outputs):
+            if category_of(key) in _ACTION_CATEGORIES:
+                raise self._no_actions()
             self._declared.add(key)
             return
         declared = ", ".join(o.path for o in outputs) or "none"

@@ -53,17 +53,15 @@ class Stream(Generic[M]):
         self.subscription: Subscription | None = None
 
     def push(self, _key: str, msg: Message) -> None:
-        stats = self.stats
         if not isinstance(msg, self.msg_type):
-            stats.wrong_type += 1
+            self.stats.wrong_type += 1
             return
-        stats.received += 1
-        queue = self._queue
-        if len(queue) >= self.maxsize:
-            stats.dropped += 1
+        self.stats.received += 1
+        if len(self._queue) >= self.maxsize:
+            self.stats.dropped += 1
             if self._keep_queued:
                 return
-        queue.append(msg)
+        self._queue.append(msg)
         if self.on_push is not None:
             self.on_push()
 
@@ -100,12 +98,21 @@ class Slot(Generic[M]):
         self.count += 1
 
 
+class _QoSByKey(dict[str, QoS]):
+    """Each key's QoS, parsed from the key the first time it is asked for."""
+
+    def __missing__(self, key_str: str) -> QoS:
+        qos = self[key_str] = qos_of(key_str)
+        return qos
+
+
 class Bus:
     """A node's view of the transport, bound to one robot's key space."""
 
     def __init__(self, transport: Transport, robot: str) -> None:
         self.transport, self.robot = transport, robot
-        self._qos: dict[str, QoS] = {}  # per key: parsing it on every publish costs more
+        self._send = transport.publish
+        self._qos = _QoSByKey()
         self._keys: dict[tuple[str, str], str] = {}  # (category, name) -> key, built once
 
     def key(self, category: Category | str, name: str) -> str:
@@ -115,10 +122,7 @@ class Bus:
         return k
 
     def publish(self, key_str: str, msg: Message) -> None:
-        qos = self._qos.get(key_str)
-        if qos is None:
-            qos = self._qos[key_str] = qos_of(key_str)
-        self.transport.publish(key_str, msg, qos)
+        self._send(key_str, msg, self._qos[key_str])
 
     def stream(self, keyexpr: str, msg_type: type[M], maxsize: int = 256,
                overflow: Overflow = Overflow.DROP_OLDEST,
