@@ -65,6 +65,8 @@ class InProcTransport(Transport):
     # the transport of a config that names none (and of a virtual run of a multi-group one)
     default: ClassVar[bool] = True
     Settings: ClassVar[type | None] = InProcSettings
+    # delivery takes no QoS, so a Bus calls publish with none (``Bus.publish``)
+    ignores_qos: ClassVar[bool] = True
 
     @classmethod
     def from_settings(cls, settings: Any, codec: Codec) -> InProcTransport:

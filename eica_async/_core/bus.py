@@ -109,10 +109,17 @@ class _QoSByKey(dict[str, QoS]):
 class Bus:
     """A node's view of the transport, bound to one robot's key space."""
 
+    #: ``publish(key, msg)``: the transport's own where delivery takes no QoS (a transport
+    #: whose class says ``ignores_qos``, the in-process one), else with the key's QoS
+    publish: Callable[[str, Message], None]
+
     def __init__(self, transport: Transport, robot: str) -> None:
         self.transport, self.robot = transport, robot
-        self._send = transport.publish
         self._qos = _QoSByKey()
+        if getattr(type(transport), "ignores_qos", False):
+            self.publish = transport.publish
+        else:
+            self.publish = self._publish_with_qos
         self._keys: dict[tuple[str, str], str] = {}  # (category, name) -> key, built once
 
     def key(self, category: Category | str, name: str) -> str:
@@ -121,8 +128,8 @@ class Bus:
             k = self._keys[(category, name)] = key(self.robot, category, name)
         return k
 
-    def publish(self, key_str: str, msg: Message) -> None:
-        self._send(key_str, msg, self._qos[key_str])
+    def _publish_with_qos(self, key_str: str, msg: Message) -> None:
+        self.transport.publish(key_str, msg, self._qos[key_str])
 
     def stream(self, keyexpr: str, msg_type: type[M], maxsize: int = 256,
                overflow: Overflow = Overflow.DROP_OLDEST,
