@@ -14,6 +14,7 @@ from eica_async import (
     PermissionDenied,
     Process,
     Reflex,
+    Sample,
     Topic,
 )
 
@@ -51,6 +52,29 @@ def test_a_process_publishing_an_action_is_refused() -> None:
     run_for(make(cfg, {"t.sneaky": Sneaky}), 0.5)
     assert len(errors) == 2
     assert "cannot publish actions" in errors[0]
+
+
+SAMPLE_ON_ACTION = Topic(Category.ACTION, "sample", Sample)
+
+
+class SampleOnAction(Process):
+    """Publishes a plain sample on an action topic it declares, every step."""
+
+    Params: ClassVar[type[Any]] = ProbeParams
+    output_ports = (SAMPLE_ON_ACTION,)
+
+    async def step(self) -> None:
+        try:
+            self.publish(SAMPLE_ON_ACTION, Sample(self.now, {}))
+        except PermissionDenied as exc:
+            self.params.log.append(str(exc))
+
+
+def test_a_process_publishing_on_an_action_key_is_refused_every_time() -> None:
+    errors: list[str] = []
+    cfg = config(ActorSpec("t.s", "sample_on_action", rate_hz=10.0, params={"log": errors}))
+    run_for(make(cfg, {"t.s": SampleOnAction}), 0.35)
+    assert len(errors) >= 3 and all("cannot publish actions" in e for e in errors)
 
 
 class Director(Process):
