@@ -53,17 +53,15 @@ class Stream(Generic[M]):
         self.subscription: Subscription | None = None
 
     def push(self, _key: str, msg: Message) -> None:
-        stats = self.stats
         if not isinstance(msg, self.msg_type):
-            stats.wrong_type += 1
+            self.stats.wrong_type += 1
             return
-        stats.received += 1
-        queue = self._queue
-        if len(queue) >= self.maxsize:
-            stats.dropped += 1
+        self.stats.received += 1
+        if len(self._queue) >= self.maxsize:
+            self.stats.dropped += 1
             if self._keep_queued:
                 return
-        queue.append(msg)
+        self._queue.append(msg)
         if self.on_push is not None:
             self.on_push()
 
@@ -100,12 +98,28 @@ class Slot(Generic[M]):
         self.count += 1
 
 
+class _QoSByKey(dict[str, QoS]):
+    """Each key's QoS, parsed from the key the first time it is asked for."""
+
+    def __missing__(self, key_str: str) -> QoS:
+        qos = self[key_str] = qos_of(key_str)
+        return qos
+
+
 class Bus:
     """A node's view of the transport, bound to one robot's key space."""
 
+    #: ``publish(key, msg)``: the transport's own where delivery takes no QoS (a transport
+    #: whose class says ``ignores_qos``, the in-process one), else with the key's QoS
+    publish: Callable[[str, Message], None]
+
     def __init__(self, transport: Transport, robot: str) -> None:
         self.transport, self.robot = transport, robot
-        self._qos: dict[str, QoS] = {}  # per key: parsing it on every publish costs more
+        self._qos = _QoSByKey()
+        if getattr(type(transport), "ignores_qos", False):
+            self.publish = transport.publish
+        else:
+            self.publish = self._publish_with_qos
         self._keys: dict[tuple[str, str], str] = {}  # (category, name) -> key, built once
 
     def key(self, category: Category | str, name: str) -> str:
@@ -114,11 +128,8 @@ class Bus:
             k = self._keys[(category, name)] = key(self.robot, category, name)
         return k
 
-    def publish(self, key_str: str, msg: Message) -> None:
-        qos = self._qos.get(key_str)
-        if qos is None:
-            qos = self._qos[key_str] = qos_of(key_str)
-        self.transport.publish(key_str, msg, qos)
+    def _publish_with_qos(self, key_str: str, msg: Message) -> None:
+        self.transport.publish(key_str, msg, self._qos[key_str])
 
     def stream(self, keyexpr: str, msg_type: type[M], maxsize: int = 256,
                overflow: Overflow = Overflow.DROP_OLDEST,
