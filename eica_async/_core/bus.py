@@ -116,7 +116,7 @@ class Bus:
     def __init__(self, transport: Transport, robot: str) -> None:
         self.transport, self.robot = transport, robot
         self._qos = _QoSByKey()
-        if getattr(type(transport), "ignores_qos", False):
+        if transport.ignores_qos:
             self.publish = transport.publish
         else:
             self.publish = self._publish_with_qos

@@ -91,6 +91,9 @@ class Transport(ABC):
     #: the frozen dataclass of its ``[transport.KIND]`` table (None: it takes no settings);
     #: ``settings_from_table`` builds it and ``eica params`` documents it
     Settings: ClassVar[type | None] = None
+    #: whether delivery takes no QoS (the in-process transport's is a function call): the
+    #: bus then hands a publish straight to ``publish(key, msg)``, with no QoS lookup
+    ignores_qos: ClassVar[bool] = False
 
     @classmethod
     def settings_from_table(cls, table: Mapping[str, Any], file: str, path: str) -> Any:
