@@ -893,12 +893,9 @@ mod timing {
     use crate::dynamixel::link::{SimLink, SimPort};
     use crate::dynamixel::servo::ServoSpec;
 
-    /// `cargo test --release --lib -- --ignored --nocapture master_cycle_cost`: one 11-servo
-    /// cycle of the master over the native link and servos, as `eica bench servo-line`'s
-    /// virtual loop runs it without Python (a figure to read, not an assertion).
-    #[test]
-    #[ignore]
-    fn master_cycle_cost() {
+    /// Runs `f` on an 11-servo master (ids 1-11, a 5 ms cycle) over the native link at
+    /// 2 Mbaud: the set-up every figure below shares.
+    fn with_eleven_servos(f: impl FnOnce(&mut Master, &mut SimPort<'_>)) {
         let specs: Vec<ServoSpec> = (1..=11).map(|i| ServoSpec::test(i, 0, 4095)).collect();
         let mut bus = Bus::new(&specs, 0.005);
         let mut link = SimLink::new(2_000_000);
@@ -908,19 +905,30 @@ mod timing {
         };
         let ids: Vec<u8> = (1..=11).collect();
         let mut m = Master::new(&mut port, &ids, 0.005, 0.0005, 0.0).unwrap();
-        let n = 50_000;
-        for round in 0..3 {
-            let t0 = std::time::Instant::now();
-            let mut fresh = 0;
-            for k in 0..n {
-                let g: Vec<i32> = (0..11).map(|j| 1000 + (k + j) % 2000).collect();
-                let t = f64::from(round * n + k) * 0.005;
-                let r = m.cycle(&mut port, t, Some(&g), None).unwrap();
-                fresh += r.fresh.len();
+        f(&mut m, &mut port);
+    }
+
+    /// `cargo test --release --lib -- --ignored --nocapture master_cycle_cost`: one 11-servo
+    /// cycle of the master over the native link and servos, as `eica bench servo-line`'s
+    /// virtual loop runs it without Python (a figure to read, not an assertion).
+    #[test]
+    #[ignore]
+    fn master_cycle_cost() {
+        with_eleven_servos(|m, port| {
+            let n = 50_000;
+            for round in 0..3 {
+                let t0 = std::time::Instant::now();
+                let mut fresh = 0;
+                for k in 0..n {
+                    let g: Vec<i32> = (0..11).map(|j| 1000 + (k + j) % 2000).collect();
+                    let t = f64::from(round * n + k) * 0.005;
+                    let r = m.cycle(port, t, Some(&g), None).unwrap();
+                    fresh += r.fresh.len();
+                }
+                let us = t0.elapsed().as_secs_f64() / f64::from(n) * 1e6;
+                println!("{us:.2} us per master cycle ({fresh})");
             }
-            let us = t0.elapsed().as_secs_f64() / f64::from(n) * 1e6;
-            println!("{us:.2} us per master cycle ({fresh})");
-        }
+        });
     }
 
     /// `cargo test --release --lib -- --ignored --nocapture master_cold_cycle`: one cycle
@@ -929,46 +937,39 @@ mod timing {
     #[test]
     #[ignore]
     fn master_cold_cycle() {
-        let specs: Vec<ServoSpec> = (1..=11).map(|i| ServoSpec::test(i, 0, 4095)).collect();
-        let mut bus = Bus::new(&specs, 0.005);
-        let mut link = SimLink::new(2_000_000);
-        let mut port = SimPort {
-            link: &mut link,
-            bus: &mut bus,
-        };
-        let ids: Vec<u8> = (1..=11).collect();
-        let mut m = Master::new(&mut port, &ids, 0.005, 0.0005, 0.0).unwrap();
-        let mut junk = vec![0u8; 8 << 20];
-        let mut cycle = 0u32; // one line cycle of bus time per call, across the variants
-        for (label, sleep, evict) in [
-            ("hot", false, false),
-            ("sleep", true, false),
-            ("evict", false, true),
-            ("hot", false, false),
-            ("sleep", true, false),
-        ] {
-            let mut lat = Vec::new();
-            for k in 0..400 {
-                let g: Vec<i32> = (0..11).map(|j| 1000 + (k + j) % 2000).collect();
-                cycle += 1;
-                let t = f64::from(cycle) * 0.005;
-                if sleep {
-                    std::thread::sleep(std::time::Duration::from_millis(5));
-                }
-                if evict {
-                    for (i, b) in junk.iter_mut().enumerate().step_by(64) {
-                        *b = b.wrapping_add(i as u8);
+        with_eleven_servos(|m, port| {
+            let mut junk = vec![0u8; 8 << 20];
+            let mut cycle = 0u32; // one line cycle of bus time per call, across the variants
+            for (label, sleep, evict) in [
+                ("hot", false, false),
+                ("sleep", true, false),
+                ("evict", false, true),
+                ("hot", false, false),
+                ("sleep", true, false),
+            ] {
+                let mut lat = Vec::new();
+                for k in 0..400 {
+                    let g: Vec<i32> = (0..11).map(|j| 1000 + (k + j) % 2000).collect();
+                    cycle += 1;
+                    let t = f64::from(cycle) * 0.005;
+                    if sleep {
+                        std::thread::sleep(std::time::Duration::from_millis(5));
                     }
+                    if evict {
+                        for (i, b) in junk.iter_mut().enumerate().step_by(64) {
+                            *b = b.wrapping_add(i as u8);
+                        }
+                    }
+                    let t0 = std::time::Instant::now();
+                    let r = m.cycle(port, t, Some(&g), None).unwrap();
+                    lat.push(t0.elapsed().as_secs_f64() * 1e6);
+                    std::hint::black_box(r);
                 }
-                let t0 = std::time::Instant::now();
-                let r = m.cycle(&mut port, t, Some(&g), None).unwrap();
-                lat.push(t0.elapsed().as_secs_f64() * 1e6);
-                std::hint::black_box(r);
+                lat.sort_by(f64::total_cmp);
+                println!("{label}: median {:.1} us, p25 {:.1}", lat[200], lat[100]);
             }
-            lat.sort_by(f64::total_cmp);
-            println!("{label}: median {:.1} us, p25 {:.1}", lat[200], lat[100]);
-        }
-        std::hint::black_box(junk);
+            std::hint::black_box(junk);
+        });
     }
 
     /// This thread's CPU time so far, ns (the scheduler's own account of it).
@@ -985,42 +986,36 @@ mod timing {
     #[test]
     #[ignore]
     fn master_paced_natively() {
-        let specs: Vec<ServoSpec> = (1..=11).map(|i| ServoSpec::test(i, 0, 4095)).collect();
-        let mut bus = Bus::new(&specs, 0.005);
-        let mut link = SimLink::new(2_000_000);
-        let mut port = SimPort {
-            link: &mut link,
-            bus: &mut bus,
-        };
-        let ids: Vec<u8> = (1..=11).collect();
-        let mut m = Master::new(&mut port, &ids, 0.005, 0.0005, 0.0).unwrap();
-        let mut k = 0u32;
-        for with_cycle in [false, true, false, true] {
-            let start = std::time::Instant::now();
-            let first = k;
-            let mut shares = Vec::new();
-            for _ in 0..12 {
-                let (wall0, cpu0) = (std::time::Instant::now(), thread_cpu_ns());
-                for _ in 0..50 {
-                    if with_cycle {
-                        let g: Vec<i32> = (0..11).map(|j| 1000 + (k as i32 + j) % 2000).collect();
-                        let r = m.cycle(&mut port, f64::from(k) * 0.005, Some(&g), None);
-                        std::hint::black_box(r.unwrap());
+        with_eleven_servos(|m, port| {
+            let mut k = 0u32;
+            for with_cycle in [false, true, false, true] {
+                let start = std::time::Instant::now();
+                let first = k;
+                let mut shares = Vec::new();
+                for _ in 0..12 {
+                    let (wall0, cpu0) = (std::time::Instant::now(), thread_cpu_ns());
+                    for _ in 0..50 {
+                        if with_cycle {
+                            let g: Vec<i32> =
+                                (0..11).map(|j| 1000 + (k as i32 + j) % 2000).collect();
+                            let r = m.cycle(port, f64::from(k) * 0.005, Some(&g), None);
+                            std::hint::black_box(r.unwrap());
+                        }
+                        k += 1;
+                        let due = start
+                            + std::time::Duration::from_secs_f64(f64::from(k - first) * 0.005);
+                        let now = std::time::Instant::now();
+                        if due > now {
+                            std::thread::sleep(due - now);
+                        }
                     }
-                    k += 1;
-                    let due =
-                        start + std::time::Duration::from_secs_f64(f64::from(k - first) * 0.005);
-                    let now = std::time::Instant::now();
-                    if due > now {
-                        std::thread::sleep(due - now);
-                    }
+                    let cpu = (thread_cpu_ns() - cpu0) * 1e-9;
+                    shares.push(100.0 * cpu / wall0.elapsed().as_secs_f64());
                 }
-                let cpu = (thread_cpu_ns() - cpu0) * 1e-9;
-                shares.push(100.0 * cpu / wall0.elapsed().as_secs_f64());
+                shares.sort_by(f64::total_cmp);
+                let median = (shares[5] + shares[6]) / 2.0;
+                println!("cycle {with_cycle}: {median:.3}% of a core");
             }
-            shares.sort_by(f64::total_cmp);
-            let median = (shares[5] + shares[6]) / 2.0;
-            println!("cycle {with_cycle}: {median:.3}% of a core");
-        }
+        });
     }
 }
