@@ -280,21 +280,3 @@ def test_an_arrival_handler_wakes_its_actors_step() -> None:
     anyio.run(node.run, PATIENCE_S)
     assert node.ended_by == "waker"
     assert node.result == {"threads": 1}  # every arrival on zenoh's one callback thread
-
-
-def test_in_one_process_the_handler_runs_at_publish() -> None:
-    """The in-process transport has no thread of its own: ``on_arrival`` is a plain
-    subscription there (the bench's in-process pipeline, in virtual time)."""
-    registry = ComponentRegistry(peer.COMPONENTS)
-    config = config_from_mapping({
-        "swarm": {"robot": "t", "name": "t"}, "transport": {"kind": "inproc"},
-        "actors": [
-            {"kind": "bench.peer_sender", "name": "sender", "params": {"count": 50}},
-            {"kind": "bench.peer_receiver", "name": "receiver",
-             "params": {"messages": 10, "warmup": 3, "on_arrival": True}},
-        ]}, registry=registry)
-    node = make_node(config, virtual=True, registry=registry)
-    anyio.run(node.run, 60.0)
-    assert node.ended_by == "receiver"
-    assert node.result["seqs"] == list(range(4, 14))
-

@@ -40,7 +40,8 @@ def test_a_tiny_run_reports_every_key_of_every_system() -> None:
 
 
 def test_the_receiver_ends_the_run_with_its_figures() -> None:
-    """The in-process pipeline in virtual time: the receiver's result is what end_run got."""
+    """The in-process pipeline in virtual time: the receiver's result is what end_run got.
+    Its ``on_arrival`` handler is a plain subscription there, run at publish."""
     import anyio
 
     from eica_async import ComponentRegistry, config_from_mapping, make_node
@@ -51,7 +52,7 @@ def test_the_receiver_ends_the_run_with_its_figures() -> None:
         "actors": [
             {"kind": "bench.peer_sender", "name": "sender", "params": {"count": 50}},
             {"kind": "bench.peer_receiver", "name": "receiver",
-             "params": {"messages": 10, "warmup": 3}},
+             "params": {"messages": 10, "warmup": 3, "on_arrival": True}},
         ]}, registry=registry)
     node = make_node(config, virtual=True, registry=registry)
     anyio.run(node.run, 60.0)
