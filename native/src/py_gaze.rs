@@ -749,16 +749,14 @@ fn attended_focus(
         n_parts,
         pointed,
         head.map(v3),
-        &crate::attention::HandParams {
+        &records(
             hand_tolerance,
             arc_search,
             snap,
-        },
-        &FocusParams {
             angular_tolerance,
             fallback_distance,
             min_depth,
-        },
+        ),
     )
 }
 
@@ -799,21 +797,41 @@ fn attention_focus(
         n_parts,
         pointed,
         head.map(v3),
-        &crate::attention::HandParams {
+        &records(
             hand_tolerance,
             arc_search,
             snap,
-        },
-        &FocusParams {
             angular_tolerance,
             fallback_distance,
             min_depth,
-        },
+        ),
     )?;
     Ok((pointed.map_or(-1, |k| k as i64), point, target, angle))
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The two parameter records both focus seams take flat.
+fn records(
+    hand_tolerance: f64,
+    arc_search: bool,
+    snap: bool,
+    angular_tolerance: f64,
+    fallback_distance: f64,
+    min_depth: f64,
+) -> (crate::attention::HandParams, FocusParams) {
+    (
+        crate::attention::HandParams {
+            hand_tolerance,
+            arc_search,
+            snap,
+        },
+        FocusParams {
+            angular_tolerance,
+            fallback_distance,
+            min_depth,
+        },
+    )
+}
+
 fn focus_of(
     position: &[f64; 3],
     est: &[f64; 3],
@@ -821,8 +839,7 @@ fn focus_of(
     n_parts: usize,
     pointed: Option<usize>,
     head: Option<[f64; 3]>,
-    hand: &crate::attention::HandParams,
-    focus: &FocusParams,
+    (hand, focus): &(crate::attention::HandParams, FocusParams),
 ) -> PyResult<(Vec3, i64, f64)> {
     if n_parts > targets.len() {
         return Err(PyValueError::new_err(format!(
