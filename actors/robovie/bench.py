@@ -7,9 +7,10 @@
   parsed on both sides; the servos stepped) in virtual time on one core; best of
   5 runs of 5,000 cycles; ``virtual_cycles_per_cpu_s`` the same per CPU second of this
   process (the figure to trust on a shared, loaded machine).
-- ``realtime_cpu_percent_200hz``: CPU used by the same cycle driven at 200 Hz in
-  real time for 3 s (``time.process_time`` over wall time), % of a core: the median of
-  twelve 0.25 s windows (see ``realtime_cpu_percent``).
+- ``realtime_cpu_percent_200hz``: CPU used by the same cycle at 200 Hz in real time for
+  3 s as the executer runs it live: the line on its own native thread, the executer
+  posting goals and taking the state at 50 Hz (``time.process_time`` over wall time),
+  % of a core: the median of twelve 0.25 s windows (see ``realtime_cpu_percent``).
 - ``command_to_servo_p99_us``: real-clock latency through the executer actor: from
   its step taking a head command off its input stream to that cycle's sync-write
   packet reaching the simulated servo line, p99 over 2,000 cycles.
@@ -24,12 +25,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Coroutine
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from .hal import SimulatedServoBackend
-from .model import RobovieModel
+from .model import RAD_PER_COUNT, RobovieModel
 from .protocol import Instruction
 from .safety import SafetyGovernor
 
@@ -68,10 +69,22 @@ def _virtual_cycles(model: RobovieModel, cycles: int, repeats: int) -> tuple[flo
     return best, best_cpu
 
 
+class _Goals(NamedTuple):
+    """What the line takes of the governor's ``Targets``."""
+
+    q: tuple[float, ...]
+    write_mask: None
+    torque_on: bool
+
+
 def realtime_cpu_percent(model: RobovieModel, hz: float = 200.0, seconds: float = 3.0,
-                         windows: int = 12) -> float:
-    """CPU % of one core for the cycle at ``hz`` in real time, sleeping to each next deadline:
-    process CPU time over wall time per window of ``seconds / windows``, the median window.
+                         windows: int = 12, post_hz: float = 50.0) -> float:
+    """CPU % of one core for the servo line at ``hz`` in real time as the executer runs it
+    live (decision 0148): the line on its own thread, each cycle a sync write of the goals
+    last posted and a sync read, while this thread, as the executer at ``post_hz`` (its
+    rate in ``configs/gaze.toml``), posts new goals (a slow sine, as radians) and takes the
+    latest state. Process CPU time over wall time per window of ``seconds / windows``, the
+    median window.
 
     Why windows: on this shared VM the host now and then stops the process in mid-cycle for
     15–70 ms, which the guest counts as CPU time of that one cycle (seen with no page fault
@@ -80,21 +93,40 @@ def realtime_cpu_percent(model: RobovieModel, hz: float = 200.0, seconds: float 
     """
     backend = SimulatedServoBackend(model, seed=0)
     master = backend.master
-    goals = list(_goal_sequence(model, 1000))
-    period = 1.0 / hz
-    per_window = max(1, int(seconds * hz / windows))
+    backend.connect(0.0)
+    zero = np.array([j.zero_raw for j in model.joints], dtype=float)
+    sign = np.array([j.direction for j in model.joints], dtype=float)
+    goals = [_Goals(tuple(((row - zero) * sign * RAD_PER_COUNT).tolist()), None, True)
+             for row in _goal_sequence(model, 1000)]
+    period, post_period = 1.0 / hz, 1.0 / post_hz
+    window_s = seconds / windows
     shares = []
     k = 0
     start = time.perf_counter()
-    for _ in range(windows):
-        wall0, cpu0 = time.perf_counter(), time.process_time()
-        for _ in range(per_window):
-            master.cycle(k * period, goals[k % 1000])
-            k += 1
-            delay = start + k * period - time.perf_counter()
+    t0 = master.t + period  # line time goes on from the connect's
+    master.start_line(t0, 1.0, period)
+    try:
+        for w in range(windows):
+            wall0, cpu0 = time.perf_counter(), time.process_time()
+            end = start + (w + 1) * window_s
+            while True:
+                backend.post(goals[k % 1000], t0 + k * post_period)  # type: ignore[arg-type]
+                backend.latest()
+                k += 1
+                delay = start + k * post_period - time.perf_counter()
+                if start + k * post_period >= end:
+                    break
+                if delay > 0:
+                    time.sleep(delay)
+            delay = end - time.perf_counter()
             if delay > 0:
                 time.sleep(delay)
-        shares.append(100.0 * (time.process_time() - cpu0) / (time.perf_counter() - wall0))
+            shares.append(100.0 * (time.process_time() - cpu0) / (time.perf_counter() - wall0))
+        cycles = master.line_stats()[0]
+    finally:
+        master.stop_line()
+    if cycles < 0.5 * seconds * hz:
+        raise RuntimeError(f"the servo line ran {cycles} cycles in {seconds} s at {hz} Hz")
     return float(np.median(shares))
 
 

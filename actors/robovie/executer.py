@@ -21,6 +21,7 @@ from eica_async import (
     EStop,
     EStopReset,
     Executer,
+    RealClock,
     ReflexAction,
     SafeStop,
     Topic,
@@ -69,6 +70,17 @@ class RobovieExecuter(Executer):
         self._joints_key = self.key(JOINTS)
         self._neck = [self.model.index(n) for n in NECK]
         self._head = p.head_channel
+        # In real time the line runs on its own thread at its cycle (decision 0148); virtual
+        # time (replays, tests, the evaluation) steps it here, deterministic.
+        self._paced = isinstance(self.ctx.clock, RealClock) and \
+            self.backend.start_line(self.now, p.watchdog_s)
+        if self._paced:
+            self.closers.append(_LineStop(self.backend))  # also on a failure, before a restart
+
+    async def on_stop(self) -> None:
+        if getattr(self, "_paced", False):
+            self.backend.stop_line()  # before the session closes
+        await super().on_stop()
 
     # --- inputs --------------------------------------------------------------
     def on_reflex(self, msg: ReflexAction) -> None:
@@ -119,7 +131,13 @@ class RobovieExecuter(Executer):
             self._last_stamp[channel] = cmd.stamp
             self._command(now, cmd)
         targets = self.governor.step(now, measured=self.state)
-        self.state = self.backend.step(targets, now)  # goals written, state read: one call
+        if self._paced:
+            self.backend.post(targets, now)  # written at the line's next cycle
+            state = self.backend.latest()
+            if state is not None:
+                self.state = state
+        else:
+            self.state = self.backend.step(targets, now)  # goals written, state read: one call
         self._publish(now, targets.mode.value)
 
     def _command(self, now: float, cmd: ChannelCommand) -> None:
@@ -140,3 +158,13 @@ class RobovieExecuter(Executer):
         s = self.state
         self.ctx.bus.publish(self._joints_key, JointState(now, s.names, s.positions,
                                                           s.velocities, s.hardware_error, mode))
+
+
+class _LineStop:
+    """Closes with the executer's inputs: stops the backend's line thread."""
+
+    def __init__(self, backend: ExecuterBackend) -> None:
+        self.backend = backend
+
+    def close(self) -> None:
+        self.backend.stop_line()

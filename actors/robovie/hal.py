@@ -101,6 +101,27 @@ class ExecuterBackend(ABC):
     @abstractmethod
     def health(self) -> BackendHealth: ...
 
+    # -- real time: the line paced on its own (decision 0148) -----------------------------------
+
+    def start_line(self, now: float, watchdog_s: float) -> bool:
+        """Run the servo line on its own at its cycle from ``now`` (the clock's real time), if
+        this backend can: then the executer ``post``s the governor's targets and takes the
+        ``latest`` state instead of calling ``step``; goals older than ``watchdog_s`` are not
+        written. False (the default): the executer keeps stepping the line itself."""
+        return False
+
+    def post(self, targets: Targets, now: float) -> None:
+        """Hand the line the governor's targets, written at its next cycle."""
+        raise NotImplementedError
+
+    def latest(self) -> ServoState | None:
+        """The line's last read state with the faults detected since the previous call, or
+        None if it has read nothing since. Raises ``LineStopped`` if the line has stopped."""
+        raise NotImplementedError
+
+    def stop_line(self) -> None:
+        """Stop the line started by ``start_line`` and wait for it; nothing if none runs."""
+
 
 class SimulatedServoBackend(ExecuterBackend):
     """The executer backend over the simulated Protocol 2.0 servo line."""
@@ -169,6 +190,25 @@ class SimulatedServoBackend(ExecuterBackend):
         # After a reboot the servo's goal equals its present position: torque on is no motion.
         return not self.master.torque_on or self.master.write(
             sid, int(Addr.TORQUE_ENABLE), b"\x01", self.master.t)
+
+    def start_line(self, now: float, watchdog_s: float) -> bool:
+        """The native line's own thread, unless faults are injected (they run in Python)."""
+        if self.line.hooked or self.link.faults.link_faults:
+            return False
+        self.master.start_line(now, watchdog_s)
+        return True
+
+    def post(self, targets: Targets, now: float) -> None:
+        self.master.post(now, targets)
+
+    def latest(self) -> ServoState | None:
+        state = self.master.latest()
+        if state is not None:
+            self._last = state
+        return state
+
+    def stop_line(self) -> None:
+        self.master.stop_line()
 
     def health(self) -> BackendHealth:
         m = self.master

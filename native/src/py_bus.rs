@@ -6,7 +6,10 @@ use pyo3::exceptions::{PyIndexError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyList, PyTuple};
 
+use std::sync::{Arc, Mutex, MutexGuard};
+
 use crate::dynamixel::bus::Bus;
+use crate::dynamixel::paced::{lock, Shared};
 use crate::dynamixel::protocol::{
     self as p, ErrorKind, Item, PacketError as RustPacketError, StreamParser,
 };
@@ -195,7 +198,8 @@ impl PacketParser {
 /// Simulated X-series servos on one bus (see native/src/dynamixel/bus.rs).
 #[pyclass(module = "eica_async._native")]
 pub struct ServoBus {
-    pub(crate) inner: Bus,
+    /// Shared with the servo line's thread while it runs (`BusMaster.start_line`).
+    pub(crate) inner: Shared<Bus>,
     /// True: a `SimLink` hands this bus's packets to the Python bus object's `receive`
     /// (fault injection, or a tap) instead of to the native servos directly.
     #[pyo3(get, set)]
@@ -205,8 +209,12 @@ pub struct ServoBus {
 type Spec = (u8, u16, f64, i64, i64, i64, i64, u8);
 
 impl ServoBus {
-    fn index(&self, i: usize) -> PyResult<usize> {
-        if i < self.inner.servos.len() {
+    pub(crate) fn bus(&self) -> MutexGuard<'_, Bus> {
+        lock(&self.inner)
+    }
+
+    fn index(bus: &Bus, i: usize) -> PyResult<usize> {
+        if i < bus.servos.len() {
             Ok(i)
         } else {
             Err(PyIndexError::new_err(format!(
@@ -248,59 +256,59 @@ impl ServoBus {
             });
         }
         Ok(ServoBus {
-            inner: Bus::new(&out, cycle_s),
+            inner: Arc::new(Mutex::new(Bus::new(&out, cycle_s))),
             hooked: false,
         })
     }
 
     fn __len__(&self) -> usize {
-        self.inner.servos.len()
+        self.bus().servos.len()
     }
 
     /// Each servo's ID register, in bank order.
     fn ids(&self) -> Vec<u8> {
-        self.inner.servos.iter().map(|s| s.id()).collect()
+        self.bus().servos.iter().map(|s| s.id()).collect()
     }
 
     /// When the next bus step is due, s.
     #[getter]
     fn next_step_t(&self) -> f64 {
-        self.inner.next_step_t
+        self.bus().next_step_t
     }
 
     /// (bus steps run, packets received, of them bad) since the start.
     fn counts(&self) -> (u64, u64, u64) {
-        let b = &self.inner;
+        let b = self.bus();
         (b.steps, b.packets_in, b.bad_packets_in)
     }
 
     /// Run every bus step due at or before `t` (s).
     fn advance_to(&mut self, t: f64) {
-        self.inner.advance_to(t);
+        self.bus().advance_to(t);
     }
 
     /// `n` steps of `dt` s outside the bus clock (the Realtime Tick is left alone).
     #[pyo3(signature = (dt, n = 1))]
     fn step_by(&mut self, dt: f64, n: u64) -> PyResult<()> {
-        self.inner.step_by(positive(dt, "dt")?, n);
+        self.bus().step_by(positive(dt, "dt")?, n);
         Ok(())
     }
 
     /// The bus step, s.
     #[getter]
     fn get_cycle_s(&self) -> f64 {
-        self.inner.cycle_s
+        self.bus().cycle_s
     }
 
     #[setter]
     fn set_cycle_s(&mut self, cycle_s: f64) -> PyResult<()> {
-        self.inner.cycle_s = positive(cycle_s, "cycle_s")?;
+        self.bus().cycle_s = positive(cycle_s, "cycle_s")?;
         Ok(())
     }
 
     /// One bus step; its time (s).
     fn step_once(&mut self) -> f64 {
-        self.inner.step_once()
+        self.bus().step_once()
     }
 
     /// Bytes that reached the servos from `t_first` to `t` (s); the status packets to send:
@@ -316,7 +324,7 @@ impl ServoBus {
         merge: bool,
     ) -> PyResult<Bound<'py, PyList>> {
         let out = PyList::empty(py);
-        for r in self.inner.receive(data, t, t_first, merge) {
+        for r in self.bus().receive(data, t, t_first, merge) {
             out.append(PyTuple::new(
                 py,
                 [
@@ -338,18 +346,20 @@ impl ServoBus {
         address: usize,
         length: usize,
     ) -> PyResult<Bound<'py, PyBytes>> {
-        let i = self.index(i)?;
+        let bus = self.bus();
+        let i = Self::index(&bus, i)?;
         Ok(PyBytes::new(
             py,
-            &self.inner.servos[i].table[Self::span(address, length)?],
+            &bus.servos[i].table[Self::span(address, length)?],
         ))
     }
 
     /// Raw write into servo `i`'s table, bypassing every check (tests, fault set-up).
     fn poke(&mut self, i: usize, address: usize, data: &[u8]) -> PyResult<()> {
-        let i = self.index(i)?;
+        let mut bus = self.bus();
+        let i = Self::index(&bus, i)?;
         let span = Self::span(address, data.len())?;
-        self.inner.servos[i].table[span].copy_from_slice(data);
+        bus.servos[i].table[span].copy_from_slice(data);
         Ok(())
     }
 
@@ -361,8 +371,9 @@ impl ServoBus {
         address: u16,
         length: u16,
     ) -> PyResult<(u8, Bound<'py, PyBytes>)> {
-        let i = self.index(i)?;
-        Ok(match self.inner.servos[i].read(address, length) {
+        let bus = self.bus();
+        let i = Self::index(&bus, i)?;
+        Ok(match bus.servos[i].read(address, length) {
             Ok(d) => (0, PyBytes::new(py, &d)),
             Err(e) => (e, PyBytes::new(py, b"")),
         })
@@ -370,34 +381,38 @@ impl ServoBus {
 
     /// A write as the firmware does it: 0, or the status error number (nothing written).
     fn write(&mut self, i: usize, address: u16, data: &[u8]) -> PyResult<u8> {
-        let i = self.index(i)?;
-        Ok(self.inner.servos[i].write(address, data))
+        let mut bus = self.bus();
+        let i = Self::index(&bus, i)?;
+        Ok(bus.servos[i].write(address, data))
     }
 
     fn raise_hw_error(&mut self, i: usize, bits: u8) -> PyResult<()> {
-        let i = self.index(i)?;
-        self.inner.servos[i].raise_hw_error(bits);
+        let mut bus = self.bus();
+        let i = Self::index(&bus, i)?;
+        bus.servos[i].raise_hw_error(bits);
         Ok(())
     }
 
     fn hw_error(&self, i: usize) -> PyResult<u8> {
-        Ok(self.inner.servos[self.index(i)?].hw_error())
+        let bus = self.bus();
+        Ok(bus.servos[Self::index(&bus, i)?].hw_error())
     }
 
     #[getter]
     fn any_hw_error(&self) -> bool {
-        self.inner.servos.iter().any(|s| s.hw_error() != 0)
+        self.bus().servos.iter().any(|s| s.hw_error() != 0)
     }
 
     fn reboot(&mut self, i: usize) -> PyResult<()> {
-        let i = self.index(i)?;
-        self.inner.servos[i].reboot();
+        let mut bus = self.bus();
+        let i = Self::index(&bus, i)?;
+        bus.servos[i].reboot();
         Ok(())
     }
 
     /// The motors' exact positions (counts, float; Present Position holds them rounded).
     fn motor_positions(&self) -> Vec<f64> {
-        self.inner.servos.iter().map(|s| s.pos).collect()
+        self.bus().servos.iter().map(|s| s.pos).collect()
     }
 }
 

@@ -6,23 +6,38 @@
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::buffer::PyBuffer;
-use pyo3::exceptions::{PyKeyError, PyTypeError, PyValueError};
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use pyo3::create_exception;
+use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyList, PyTuple};
 use smallvec::SmallVec;
 
+use crate::dynamixel::bus::Bus;
 use crate::dynamixel::bus::Reply;
 use crate::dynamixel::joints::{Drive, JointMap};
+use crate::dynamixel::link::SimPort;
 use crate::dynamixel::link::{Impair, SimLink as RustLink};
 use crate::dynamixel::master::{Detected, Event, Link, Master, MasterError, Report, Row};
+use crate::dynamixel::paced::{lock, LineThread, Shared};
 use crate::py_bus::{packet_error, ServoBus};
+
+create_exception!(
+    _native,
+    LineStopped,
+    PyRuntimeError,
+    "The servo line's thread has ended: with why (an error in a cycle, or it was stopped)."
+);
 
 /// The simulated half-duplex serial link over a `ServoBus` (see link.rs). `bus`: the
 /// `ServoBus`, or an object whose `core` is one and whose `receive(data, t, t_first)` is
 /// called instead of the native bus while that `ServoBus.hooked` is set (fault injection).
 #[pyclass(module = "eica_async._native", subclass)]
 pub struct SimLink {
-    inner: RustLink,
+    /// Shared with the servo line's thread while it runs (`BusMaster.start_line`).
+    inner: Shared<RustLink>,
     core: Py<ServoBus>,
     bus: Py<PyAny>,
     /// `impair(data, t, direction) -> bytes | None`, direction "to_bus" or "to_host".
@@ -53,7 +68,7 @@ impl SimLink {
                 .unbind(),
         };
         Ok(SimLink {
-            inner: RustLink::new(baud),
+            inner: Arc::new(Mutex::new(RustLink::new(baud))),
             core,
             bus: bus.clone().unbind(),
             impair: None,
@@ -67,19 +82,19 @@ impl SimLink {
 
     #[getter]
     fn baud(&self) -> u32 {
-        self.inner.baud
+        lock(&self.inner).baud
     }
 
     /// When the wire is next free, s.
     #[getter]
     fn free_at(&self) -> f64 {
-        self.inner.free_at
+        lock(&self.inner).free_at
     }
 
     /// (bytes_to_bus, bytes_to_host, packets_to_bus, packets_to_host, dropped, corrupted,
     /// flushed_bytes, busy_s).
     fn stats_tuple(&self) -> (u64, u64, u64, u64, u64, u64, u64, f64) {
-        let s = &self.inner.stats;
+        let s = lock(&self.inner).stats;
         (
             s.bytes_to_bus,
             s.bytes_to_host,
@@ -94,7 +109,7 @@ impl SimLink {
 
     /// Transfer time of `nbytes` bytes, s.
     fn transfer_time(&self, nbytes: usize) -> f64 {
-        self.inner.transfer_time(nbytes)
+        lock(&self.inner).transfer_time(nbytes)
     }
 
     /// Transmit `data` from `t` (s); the time its last byte left (s).
@@ -104,31 +119,31 @@ impl SimLink {
 
     /// (bytes arrived by `deadline`, when the last arrived; -1.0: none).
     fn read_until<'py>(&mut self, py: Python<'py>, deadline: f64) -> (Bound<'py, PyBytes>, f64) {
-        let (data, last) = self.inner.read_until(deadline);
+        let (data, last) = lock(&self.inner).read_until(deadline);
         (PyBytes::new(py, &data), last)
     }
 
     /// Drop what is waiting; how many bytes.
     fn clear_rx(&mut self) -> usize {
-        self.inner.clear_rx()
+        lock(&self.inner).clear_rx()
     }
 }
 
 /// The link as the master drives it, over the native bus or the Python hooks.
 struct Port<'a, 'py> {
     py: Python<'py>,
-    link: &'a mut RustLink,
+    link: MutexGuard<'a, RustLink>,
     core: &'a Py<ServoBus>,
     bus: &'a Py<PyAny>,
     hooked: bool,
     impair: Option<&'a Py<PyAny>>,
 }
 
-fn port<'a, 'py>(py: Python<'py>, l: &'a mut SimLink) -> PyResult<Port<'a, 'py>> {
+fn port<'a, 'py>(py: Python<'py>, l: &'a SimLink) -> PyResult<Port<'a, 'py>> {
     let hooked = l.core.bind(py).try_borrow()?.hooked;
     Ok(Port {
         py,
-        link: &mut l.inner,
+        link: lock(&l.inner),
         core: &l.core,
         bus: &l.bus,
         hooked,
@@ -169,8 +184,8 @@ impl Link for Port<'_, '_> {
                     .call_method1("receive", (PyBytes::new(py, d), t, t_first))?;
                 py_replies(&got, out)
             } else {
-                let mut c = core.bind(py).try_borrow_mut()?;
-                c.inner.receive_into(d, t, Some(t_first), true, out, spare);
+                let c = core.bind(py).try_borrow()?;
+                c.bus().receive_into(d, t, Some(t_first), true, out, spare);
                 Ok(())
             }
         };
@@ -331,14 +346,46 @@ pub use servo_state::ServoState;
 /// value); times in s.
 #[pyclass(module = "eica_async._native", subclass)]
 pub struct BusMaster {
-    inner: Master,
+    /// The master and the joints' drive: the one owner of the line, shared with the line's
+    /// thread while it runs (locked in the order master, link, bus, by either side).
+    core: Shared<Core>,
     link: Py<PyAny>,
     sim: Option<Py<SimLink>>,
     make_event: Option<Py<PyAny>>,
     hw_out: Option<(u64, Py<PyArray1<i64>>)>,
-    /// The joints (`set_joints`): their names, and the backend's step state.
-    joints: Option<(Py<PyTuple>, Drive)>,
+    /// The joints' names (`set_joints`).
+    names: Option<Py<PyTuple>>,
+    /// The servo line paced on its own thread (`start_line`), until `stop_line`.
+    line: Option<LineThread>,
 }
+
+/// What the master's methods and the line's thread share.
+struct Core {
+    master: Master,
+    /// The joints' step state (`set_joints`).
+    drive: Option<Drive>,
+    /// The governor's latest targets for the line's thread (`post`).
+    posted: Option<Posted>,
+    /// The line's last cycle, until `latest` takes it.
+    latest: Option<Report>,
+    /// Faults the line detected since `latest` last took them (at most `MAX_EVENTS`).
+    events: Vec<Event>,
+    /// Line cycles that wrote nothing because the posted goals were older than the watchdog.
+    stale: u64,
+    /// Events not kept because `events` was full.
+    lost_events: u64,
+}
+
+/// Targets posted for the line: (q rad, write mask, torque on), at `t`.
+struct Posted {
+    t: f64,
+    q: Angles,
+    mask: Option<Mask>,
+    torque_on: bool,
+}
+
+/// Faults kept for `latest` (a line whose executer stopped reading keeps only the first).
+const MAX_EVENTS: usize = 4096;
 
 type Done<T> = Result<T, MasterError<PyErr>>;
 /// (goals in counts, finite) of `to_raw`.
@@ -353,8 +400,8 @@ fn with_link<T>(
 ) -> PyResult<T> {
     match sim {
         Some(s) => {
-            let mut l = s.bind(py).try_borrow_mut()?;
-            let mut p = port(py, &mut l)?;
+            let l = s.bind(py).try_borrow_mut()?;
+            let mut p = port(py, &l)?;
             f(&mut p)
         }
         None => f(&mut PyLink { obj: link.bind(py) }),
@@ -362,35 +409,114 @@ fn with_link<T>(
     .map_err(master_err)
 }
 
+fn no_joints() -> PyErr {
+    PyValueError::new_err("no joints: call set_joints first")
+}
+
+fn line_error(e: MasterError<std::convert::Infallible>) -> String {
+    match e {
+        MasterError::Link(never) => match never {},
+        MasterError::Packet(p) => p.message,
+        MasterError::Value(m) => m,
+        MasterError::UnknownServo(sid) => format!("unknown servo {sid}"),
+    }
+}
+
+/// One cycle of the line's thread at line time `t`: the posted goals written (unless older
+/// than `watchdog_s`: then the servos keep the goals they have), the state read and kept for
+/// `latest`, its faults added to the ones waiting.
+fn line_cycle(
+    core: &Mutex<Core>,
+    link: &Mutex<RustLink>,
+    bus: &Mutex<Bus>,
+    t: f64,
+    watchdog_s: f64,
+) -> Result<(), String> {
+    let mut c = lock(core);
+    let (mut l, mut b) = (lock(link), lock(bus));
+    let mut port = SimPort {
+        link: &mut l,
+        bus: &mut b,
+    };
+    let Core {
+        master,
+        drive,
+        posted,
+        latest,
+        events,
+        stale,
+        lost_events,
+    } = &mut *c;
+    let d = drive.as_mut().ok_or("no joints")?;
+    match posted {
+        Some(p) if t - p.t <= watchdog_s => d
+            .apply(master, &mut port, &p.q, p.mask.as_deref(), p.torque_on, t)
+            .map_err(line_error)?,
+        Some(_) => *stale += 1,
+        None => {}
+    }
+    let mut r = d.read(master, &mut port, t).map_err(line_error)?;
+    if events.len() + r.events.len() <= MAX_EVENTS {
+        events.append(&mut r.events);
+    } else {
+        *lost_events += r.events.len() as u64;
+        r.events.clear();
+    }
+    *latest = Some(r);
+    Ok(())
+}
+
+/// The (n,) int64 read-only Hardware Error Status array of `m`, the same object until it
+/// changes (`out` keeps it).
+fn hw_errors<'py>(
+    py: Python<'py>,
+    out: &mut Option<(u64, Py<PyArray1<i64>>)>,
+    m: &Master,
+) -> PyResult<Bound<'py, PyArray1<i64>>> {
+    if let Some((v, a)) = out {
+        if *v == m.hw_version {
+            return Ok(a.bind(py).clone());
+        }
+    }
+    let a = PyArray1::from_slice(py, &m.hw);
+    let kw = PyDict::new(py);
+    kw.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kw))?;
+    *out = Some((m.hw_version, a.clone().unbind()));
+    Ok(a)
+}
+
 impl BusMaster {
+    fn n(&self) -> usize {
+        lock(&self.core).master.ids.len()
+    }
+
     fn run<T>(
         &mut self,
         py: Python<'_>,
         f: impl FnOnce(&mut Master, &mut dyn Link<Error = PyErr>) -> Done<T>,
     ) -> PyResult<T> {
-        let BusMaster {
-            inner, link, sim, ..
-        } = self;
-        with_link(py, link, sim, |l| f(inner, l))
+        let mut c = lock(&self.core);
+        with_link(py, &self.link, &self.sim, |l| f(&mut c.master, l))
     }
 
-    /// `run` with the joints' `Drive` (a `ValueError` before `set_joints`).
+    /// `run` with the joints' `Drive` (a `ValueError` before `set_joints`). Goals written
+    /// here take the place of any the line's thread was given (`post`).
     fn drive<T>(
         &mut self,
         py: Python<'_>,
         f: impl FnOnce(&mut Drive, &mut Master, &mut dyn Link<Error = PyErr>) -> Done<T>,
     ) -> PyResult<T> {
-        let BusMaster {
-            inner,
-            link,
-            sim,
-            joints,
+        let mut c = lock(&self.core);
+        let Core {
+            master,
+            drive,
+            posted,
             ..
-        } = self;
-        let (_, d) = joints
-            .as_mut()
-            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))?;
-        with_link(py, link, sim, |l| f(d, inner, l))
+        } = &mut *c;
+        let d = drive.as_mut().ok_or_else(no_joints)?;
+        *posted = None;
+        with_link(py, &self.link, &self.sim, |l| f(d, master, l))
     }
 
     #[link_section = ".text.eica_servo"]
@@ -407,12 +533,16 @@ impl BusMaster {
 
     /// The `ServoState` of report `r` in joint units.
     fn state(&mut self, py: Python<'_>, r: &Report) -> PyResult<ServoState> {
+        let names = self.names.as_ref().ok_or_else(no_joints)?.clone_ref(py);
         let events = self.events(py, &r.events)?.unbind();
-        let hardware_error = self.hardware_errors(py)?.into_any().unbind();
-        let (names, d) = self.joints()?;
+        let c = lock(&self.core);
+        let d = c.drive.as_ref().ok_or_else(no_joints)?;
+        let hardware_error = hw_errors(py, &mut self.hw_out, &c.master)?
+            .into_any()
+            .unbind();
         Ok(ServoState {
             t: r.t_end,
-            names: names.clone_ref(py),
+            names,
             positions: PyArray1::from_slice(py, &d.map.positions(&r.present))
                 .into_any()
                 .unbind(),
@@ -426,14 +556,8 @@ impl BusMaster {
         })
     }
 
-    fn joints(&self) -> PyResult<&(Py<PyTuple>, Drive)> {
-        self.joints
-            .as_ref()
-            .ok_or_else(|| PyValueError::new_err("no joints: call set_joints first"))
-    }
-
     fn drive_counter(&self, f: impl Fn(&Drive) -> u64) -> u64 {
-        self.joints.as_ref().map_or(0, |(_, d)| f(d))
+        lock(&self.core).drive.as_ref().map_or(0, f)
     }
 
     fn event<'py>(&self, py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyAny>> {
@@ -456,6 +580,19 @@ impl BusMaster {
             present_raw: Lazy(r.present),
             velocity_raw: Lazy(r.velocity),
         })
+    }
+
+    /// Ok while the line's thread runs (or none was started); else why it ended, raised
+    /// once as `LineStopped` (the thread is joined and forgotten).
+    fn line_alive(&mut self) -> PyResult<()> {
+        match &mut self.line {
+            Some(l) if l.finished() => {
+                let why = l.stop().err().unwrap_or_else(|| "it was stopped".into());
+                self.line = None;
+                Err(LineStopped::new_err(why))
+            }
+            _ => Ok(()),
+        }
     }
 }
 
@@ -560,19 +697,29 @@ impl BusMaster {
         };
         let inner = match &sim {
             Some(s) => {
-                let mut l = s.bind(py).try_borrow_mut()?;
-                build(&mut port(py, &mut l)?)
+                let l = s.bind(py).try_borrow_mut()?;
+                let mut p = port(py, &l)?;
+                build(&mut p)
             }
             None => build(&mut PyLink { obj: link }),
         }
         .map_err(master_err)?;
         Ok(BusMaster {
-            inner,
+            core: Arc::new(Mutex::new(Core {
+                master: inner,
+                drive: None,
+                posted: None,
+                latest: None,
+                events: Vec::new(),
+                stale: 0,
+                lost_events: 0,
+            })),
             link: link.clone().unbind(),
             sim,
             make_event,
             hw_out: None,
-            joints: None,
+            names: None,
+            line: None,
         })
     }
 
@@ -583,30 +730,30 @@ impl BusMaster {
 
     #[getter]
     fn ids<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
-        PyTuple::new(py, &self.inner.ids)
+        PyTuple::new(py, &lock(&self.core).master.ids)
     }
 
     /// The bus cycle, s.
     #[getter]
     fn cycle_s(&self) -> f64 {
-        self.inner.cycle_s
+        lock(&self.core).master.cycle_s
     }
 
     /// The time the last transaction ended, s.
     #[getter]
     fn get_t(&self) -> f64 {
-        self.inner.t
+        lock(&self.core).master.t
     }
 
     #[setter]
     fn set_t(&mut self, t: f64) {
-        self.inner.t = t;
+        lock(&self.core).master.t = t;
     }
 
     /// (n,) bool: no goal writes (a hardware error, until a reboot succeeds).
     #[getter]
     fn blocked<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
-        PyArray1::from_slice(py, &self.inner.blocked)
+        PyArray1::from_slice(py, &lock(&self.core).master.blocked)
     }
 
     /// Sync write `goals_raw` (where `mask`) then sync read the state, from `now` (s).
@@ -618,9 +765,12 @@ impl BusMaster {
         goals_raw: Option<&Bound<'_, PyAny>>,
         mask: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<CycleReport> {
-        let n = self.inner.ids.len();
+        let n = self.n();
         let goals = goals_raw.map(|g| goals_into(g, n)).transpose()?;
         let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
+        if goals.is_some() {
+            lock(&self.core).posted = None;
+        }
         let r = self.run(py, |m, l| {
             m.cycle(l, now, goals.as_deref(), mask.as_deref())
         })?;
@@ -636,9 +786,10 @@ impl BusMaster {
         mask: Option<&Bound<'_, PyAny>>,
         now: f64,
     ) -> PyResult<()> {
-        let n = self.inner.ids.len();
+        let n = self.n();
         let goals = goals_into(goals_raw, n)?;
         let mask = mask.map(|m| cast_into::<bool>(m, n)).transpose()?;
+        lock(&self.core).posted = None;
         self.run(py, |m, l| m.write_goals(l, &goals, mask.as_deref(), now))
     }
 
@@ -743,7 +894,12 @@ impl BusMaster {
             rad_s_per_unit,
         )
         .map_err(PyValueError::new_err)?;
-        let n = self.inner.ids.len();
+        if self.line.is_some() {
+            return Err(PyValueError::new_err(
+                "the servo line is running on its thread: stop_line first",
+            ));
+        }
+        let n = self.n();
         if map.len() != n || names.len() != n {
             return Err(PyValueError::new_err(format!(
                 "{} names and {} joints for {n} servos",
@@ -751,14 +907,16 @@ impl BusMaster {
                 map.len()
             )));
         }
-        self.joints = Some((names.unbind(), Drive::new(map)));
+        self.names = Some(names.unbind());
+        lock(&self.core).drive = Some(Drive::new(map));
         Ok(())
     }
 
     /// Goals in counts for angles `q` (n,) rad: ((n,) int32 rounded and clamped into each
     /// joint's raw limits, (n,) bool finite); a non-finite angle's count is 0 (refused).
     fn to_raw<'py>(&self, py: Python<'py>, q: Vec<f64>) -> PyResult<RawGoals<'py>> {
-        let (_, d) = self.joints()?;
+        let c = lock(&self.core);
+        let d = c.drive.as_ref().ok_or_else(no_joints)?;
         let n = d.map.len();
         if q.len() != n {
             return Err(PyValueError::new_err(format!(
@@ -825,7 +983,7 @@ impl BusMaster {
     /// Torque is on (as last switched by `torque_all`, `apply` or `step`).
     #[getter]
     fn torque_on(&self) -> bool {
-        self.joints.as_ref().is_some_and(|(_, d)| d.torque)
+        lock(&self.core).drive.as_ref().is_some_and(|d| d.torque)
     }
 
     /// State reads in joint units (`read_joints`, `step`).
@@ -849,24 +1007,143 @@ impl BusMaster {
     /// (n,) int64 latched Hardware Error Status per servo (-1: alert seen, bits unreadable).
     /// Read-only; the same array until an error is latched or cleared.
     fn hardware_errors<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<i64>>> {
-        let version = self.inner.hw_version;
-        if let Some((v, a)) = &self.hw_out {
-            if *v == version {
-                return Ok(a.bind(py).clone());
+        let c = lock(&self.core);
+        hw_errors(py, &mut self.hw_out, &c.master)
+    }
+
+    /// Run the servo line on its own thread in real time: a cycle every `period_s` (default
+    /// `cycle_s`) from now, at line time `t0` + k `period_s` (`t0`: the caller's clock now),
+    /// each writing the targets last `post`ed (unless older than `watchdog_s`: then nothing
+    /// is written and the servos keep their goals) and reading the state `latest` hands
+    /// out. Only over the native `SimLink` with no Python hooks (fault injection runs in
+    /// Python: such a line is stepped by its caller). Goals written by the other methods
+    /// take the place of the posted ones until the next `post`.
+    #[pyo3(signature = (t0, watchdog_s, period_s = None))]
+    fn start_line(
+        &mut self,
+        py: Python<'_>,
+        t0: f64,
+        watchdog_s: f64,
+        period_s: Option<f64>,
+    ) -> PyResult<()> {
+        if self.line.is_some() {
+            return Err(PyValueError::new_err("the servo line is already running"));
+        }
+        let period = period_s.unwrap_or_else(|| lock(&self.core).master.cycle_s);
+        for (what, v) in [("period_s", period), ("watchdog_s", watchdog_s)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "{what} must be a positive number, got {v}"
+                )));
             }
         }
-        let a = PyArray1::from_slice(py, &self.inner.hw);
-        let kw = PyDict::new(py);
-        kw.set_item("write", false)?;
-        a.call_method("setflags", (), Some(&kw))?;
-        self.hw_out = Some((version, a.clone().unbind()));
-        Ok(a)
+        if !t0.is_finite() {
+            return Err(PyValueError::new_err(format!(
+                "t0 must be finite, got {t0}"
+            )));
+        }
+        let sim = self.sim.as_ref().ok_or_else(|| {
+            PyValueError::new_err(
+                "only a line over the native SimLink runs on its own thread; \
+                 a link written in Python is stepped by its caller",
+            )
+        })?;
+        let l = sim.bind(py).try_borrow()?;
+        let servos = l.core.bind(py).try_borrow()?;
+        if l.impair.is_some() || servos.hooked {
+            return Err(PyValueError::new_err(
+                "the line has Python hooks (fault injection): it is stepped by its caller",
+            ));
+        }
+        if lock(&self.core).drive.is_none() {
+            return Err(no_joints());
+        }
+        let (core, link, bus) = (self.core.clone(), l.inner.clone(), servos.inner.clone());
+        let thread = LineThread::spawn(period, t0, move |t, _| {
+            line_cycle(&core, &link, &bus, t, watchdog_s)
+        })
+        .map_err(|e| LineStopped::new_err(format!("the servo line's thread: {e}")))?;
+        self.line = Some(thread);
+        Ok(())
+    }
+
+    /// Stop the line's thread and wait for it (a period and a cycle at most); raises
+    /// `LineStopped` if it had ended with an error. Nothing to do when none runs.
+    fn stop_line(&mut self, py: Python<'_>) -> PyResult<()> {
+        match self.line.take() {
+            None => Ok(()),
+            Some(mut l) => py.detach(move || l.stop()).map_err(LineStopped::new_err),
+        }
+    }
+
+    /// The line's thread is running.
+    #[getter]
+    fn line_running(&mut self) -> bool {
+        self.line_alive().is_ok() && self.line.is_some()
+    }
+
+    /// (line cycles run, deadlines skipped by late cycles, cycles with stale goals,
+    /// fault events dropped unread) of the thread last started.
+    fn line_stats(&self) -> (u64, u64, u64, u64) {
+        let (cycles, skipped) = self.line.as_ref().map_or((0, 0), |l| {
+            (
+                l.pace.cycles.load(Ordering::Relaxed),
+                l.pace.skipped.load(Ordering::Relaxed),
+            )
+        });
+        let c = lock(&self.core);
+        (cycles, skipped, c.stale, c.lost_events)
+    }
+
+    /// Hand the governor's output `targets` (as `apply` takes them) to the line's thread,
+    /// posted at `now` (s); checked here, written at the line's next cycle. Raises
+    /// `LineStopped` if the thread has ended.
+    fn post(&mut self, now: f64, targets: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.line_alive()?;
+        if self.line.is_none() {
+            return Err(LineStopped::new_err("the servo line is not running"));
+        }
+        let (q, mask, torque_on) = governed(targets)?;
+        let mut c = lock(&self.core);
+        let Core { master, drive, .. } = &mut *c;
+        let d = drive.as_ref().ok_or_else(no_joints)?;
+        d.check::<PyErr>(master, &q, mask.as_deref())
+            .map_err(master_err)?;
+        c.posted = Some(Posted {
+            t: now,
+            q,
+            mask,
+            torque_on,
+        });
+        Ok(())
+    }
+
+    /// The state the line's thread read last, with every fault it detected since the
+    /// previous call, or None if it has run no cycle since. Raises `LineStopped` if the
+    /// thread has ended (with why).
+    fn latest(&mut self, py: Python<'_>) -> PyResult<Option<ServoState>> {
+        self.line_alive()?;
+        if self.line.is_none() {
+            return Err(LineStopped::new_err("the servo line is not running"));
+        }
+        let r = {
+            let mut c = lock(&self.core);
+            match c.latest.take() {
+                None => return Ok(None),
+                Some(mut r) => {
+                    r.events = std::mem::take(&mut c.events);
+                    r
+                }
+            }
+        };
+        self.state(py, &r).map(Some)
     }
 
     /// Per servo: (servo id, responding, hardware error, temperature °C or None, writes
     /// blocked, ok reads, fault counts by `Detected` value, last event or None).
     fn health_rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let m = &self.inner;
+        let c = lock(&self.core);
+        let m = &c.master;
         let out = PyList::empty(py);
         for i in 0..m.ids.len() {
             let faults = PyDict::new(py);
@@ -897,5 +1174,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<BusMaster>()?;
     m.add_class::<CycleReport>()?;
     m.add_class::<ServoState>()?;
+    m.add("LineStopped", m.py().get_type::<LineStopped>())?;
     Ok(())
 }

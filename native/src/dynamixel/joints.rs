@@ -153,7 +153,7 @@ impl Drive {
         }
     }
 
-    fn check<E>(&self, m: &Master, q: &[f64], mask: Option<&[bool]>) -> Res<(), E> {
+    pub fn check<E>(&self, m: &Master, q: &[f64], mask: Option<&[bool]>) -> Res<(), E> {
         let n = self.map.len();
         if m.ids.len() != n || q.len() != n || mask.is_some_and(|k| k.len() != n) {
             return Err(MasterError::Value(format!(

@@ -9,6 +9,7 @@ pub mod bus;
 pub mod joints;
 pub mod link;
 pub mod master;
+pub mod paced;
 pub mod protocol;
 pub mod servo;
 pub mod table;
