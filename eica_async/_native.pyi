@@ -275,16 +275,18 @@ class BusMaster:
     # the servo line on its own thread in real time (decision 0148)
     def start_line(self, t0: float, watchdog_s: float, period_s: float | None = None) -> None:
         """A cycle every ``period_s`` (default ``cycle_s``) s from now at line time ``t0`` +
-        k ``period_s``, writing the goals last posted (unless older than ``watchdog_s``) and
-        reading the state; only over a native ``SimLink`` with no Python hooks."""
+        k ``period_s``, writing the targets posted since the previous cycle once (unless
+        older than ``watchdog_s``) and reading the state; only over a native ``SimLink``
+        with no Python hooks."""
     def stop_line(self) -> None:
         """Stop the thread and wait for it; ``LineStopped`` if it had ended with an error."""
     @property
     def line_running(self) -> bool: ...
     def line_stats(self) -> tuple[int, int, int, int]:
-        """(cycles run, deadlines skipped, cycles with stale goals, fault events dropped)."""
+        """(cycles run, deadlines skipped, posts dropped as stale, fault events dropped)."""
     def post(self, now: float, targets: object) -> None:
-        """The governor's targets (as ``apply`` takes them) for the line's next cycle."""
+        """The governor's targets (as ``apply`` takes them), written at the line's next
+        cycle (a later post before it takes their place)."""
     def latest(self) -> ServoState | None:
         """The last state read and the faults since the previous call; None: no new cycle."""
 

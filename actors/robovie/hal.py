@@ -106,8 +106,8 @@ class ExecuterBackend(ABC):
     def start_line(self, now: float, watchdog_s: float) -> bool:
         """Run the servo line on its own at its cycle from ``now`` (the clock's real time), if
         this backend can: then the executer ``post``s the governor's targets and takes the
-        ``latest`` state instead of calling ``step``; goals older than ``watchdog_s`` are not
-        written. False (the default): the executer keeps stepping the line itself."""
+        ``latest`` state instead of calling ``step``; each post is written once, at the
+        line's next cycle, unless it is older than ``watchdog_s`` by then. False (the default): the executer keeps stepping the line itself."""
         return False
 
     def post(self, targets: Targets, now: float) -> None:

@@ -364,13 +364,14 @@ struct Core {
     master: Master,
     /// The joints' step state (`set_joints`).
     drive: Option<Drive>,
-    /// The governor's latest targets for the line's thread (`post`).
+    /// The governor's targets posted for the line's next cycle (`post`).
     posted: Option<Posted>,
     /// The line's last cycle, until `latest` takes it.
     latest: Option<Report>,
     /// Faults the line detected since `latest` last took them (at most `MAX_EVENTS`).
     events: Vec<Event>,
-    /// Line cycles that wrote nothing because the posted goals were older than the watchdog.
+    /// Posted targets not written because they were older than the watchdog when the line
+    /// came to them.
     stale: u64,
     /// Events not kept because `events` was full.
     lost_events: u64,
@@ -422,9 +423,10 @@ fn line_error(e: MasterError<std::convert::Infallible>) -> String {
     }
 }
 
-/// One cycle of the line's thread at line time `t`: the posted goals written (unless older
-/// than `watchdog_s`: then the servos keep the goals they have), the state read and kept for
-/// `latest`, its faults added to the ones waiting.
+/// One cycle of the line's thread at line time `t`: targets posted since the last cycle
+/// written, once, as the executer's own step writes them (unless older than `watchdog_s`:
+/// then the servos keep the goals they have); the state read and kept for `latest`, its
+/// faults added to the ones waiting.
 fn line_cycle(
     core: &Mutex<Core>,
     link: &Mutex<RustLink>,
@@ -448,7 +450,7 @@ fn line_cycle(
         lost_events,
     } = &mut *c;
     let d = drive.as_mut().ok_or("no joints")?;
-    match posted {
+    match posted.take() {
         Some(p) if t - p.t <= watchdog_s => d
             .apply(master, &mut port, &p.q, p.mask.as_deref(), p.torque_on, t)
             .map_err(line_error)?,
@@ -1013,9 +1015,9 @@ impl BusMaster {
 
     /// Run the servo line on its own thread in real time: a cycle every `period_s` (default
     /// `cycle_s`) from now, at line time `t0` + k `period_s` (`t0`: the caller's clock now),
-    /// each writing the targets last `post`ed (unless older than `watchdog_s`: then nothing
-    /// is written and the servos keep their goals) and reading the state `latest` hands
-    /// out. Only over the native `SimLink` with no Python hooks (fault injection runs in
+    /// each writing the targets `post`ed since the previous cycle, once (unless older than
+    /// `watchdog_s`: then the servos keep their goals), and reading the state `latest`
+    /// hands out. Only over the native `SimLink` with no Python hooks (fault injection runs in
     /// Python: such a line is stepped by its caller). Goals written by the other methods
     /// take the place of the posted ones until the next `post`.
     #[pyo3(signature = (t0, watchdog_s, period_s = None))]
@@ -1082,8 +1084,8 @@ impl BusMaster {
         self.line_alive().is_ok() && self.line.is_some()
     }
 
-    /// (line cycles run, deadlines skipped by late cycles, cycles with stale goals,
-    /// fault events dropped unread) of the thread last started.
+    /// (line cycles run, deadlines skipped by late cycles, posts dropped as older than the
+    /// watchdog, fault events dropped unread) of the thread last started.
     fn line_stats(&self) -> (u64, u64, u64, u64) {
         let (cycles, skipped) = self.line.as_ref().map_or((0, 0), |l| {
             (
