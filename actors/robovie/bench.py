@@ -9,7 +9,8 @@
   process (the figure to trust on a shared, loaded machine).
 - ``realtime_cpu_percent_200hz``: CPU used by the servo line at 200 Hz in real time for
   3 s as the executer runs it live: the line on its own native thread reading the state
-  every cycle, the executer posting goals (each written once) and taking the state at 50 Hz (``time.process_time`` over wall time),
+  every cycle, the executer posting goals (each written once) and taking the state at
+  50 Hz (``time.process_time`` over wall time),
   % of a core: the median of twelve 0.25 s windows (see ``realtime_cpu_percent``).
 - ``command_to_servo_p99_us``: real-clock latency through the executer actor: from
   its step taking a head command off its input stream to that cycle's sync-write
@@ -83,8 +84,8 @@ def realtime_cpu_percent(model: RobovieModel, hz: float = 200.0, seconds: float 
     live (decision 0148): the line on its own thread, each cycle a sync read of the state
     and, after each post, a sync write of the goals posted, while this thread, as the
     executer at ``post_hz`` (its rate in ``configs/gaze.toml``), posts new goals (a slow
-    sine, as radians) and takes the latest state. Process CPU time over wall time per window of ``seconds / windows``, the
-    median window.
+    sine, as radians) and takes the latest state. Process CPU time over wall time per
+    window of ``seconds / windows``, the median window.
 
     Why windows: on this shared VM the host now and then stops the process in mid-cycle for
     15–70 ms, which the guest counts as CPU time of that one cycle (seen with no page fault

@@ -107,7 +107,8 @@ class ExecuterBackend(ABC):
         """Run the servo line on its own at its cycle from ``now`` (the clock's real time), if
         this backend can: then the executer ``post``s the governor's targets and takes the
         ``latest`` state instead of calling ``step``; each post is written once, at the
-        line's next cycle, unless it is older than ``watchdog_s`` by then. False (the default): the executer keeps stepping the line itself."""
+        line's next cycle, unless it is older than ``watchdog_s`` by then. False (the
+        default): the executer keeps stepping the line itself."""
         return False
 
     def post(self, targets: Targets, now: float) -> None:
@@ -119,7 +120,7 @@ class ExecuterBackend(ABC):
         None if it has read nothing since. Raises ``LineStopped`` if the line has stopped."""
         raise NotImplementedError
 
-    def stop_line(self) -> None:
+    def stop_line(self) -> None:  # noqa: B027 (a backend that never starts one has none)
         """Stop the line started by ``start_line`` and wait for it; nothing if none runs."""
 
 

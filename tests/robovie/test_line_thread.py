@@ -83,8 +83,11 @@ def test_posted_goals_reach_the_servos_and_the_state_comes_back(
                                                                                   / 4096))
     until(lambda: goals(backend)[yaw] == want, "the posted goal written")
     seen: list[Any] = []
-    until(lambda: bool(seen.append(backend.latest()) or seen[-1] is not None
-                       and seen[-1].positions[yaw] > 0.1), "the state following the goal")
+    def followed() -> bool:
+        seen.append(backend.latest())
+        return seen[-1] is not None and seen[-1].positions[yaw] > 0.1
+
+    until(followed, "the state following the goal")
     assert seen[-1].names == model.names and seen[-1].torque_on
 
 
@@ -107,13 +110,13 @@ def test_a_bad_post_is_the_same_error_as_a_bad_step(
     other = SimulatedServoBackend(model, seed=0)
     other.connect(0.0)
     short = targets(model, [0.0, 0.0])
-    for bad in (short, short._replace(write_mask=None)):
-        with pytest.raises(ValueError) as posted:
+    for bad, why in ((short, "could not broadcast"),
+                     (short._replace(write_mask=None), "one entry per joint")):
+        with pytest.raises(ValueError, match=why) as posted:
             backend.post(bad, 0.0)
-        with pytest.raises(ValueError) as stepped:
+        with pytest.raises(ValueError, match=why) as stepped:
             other.step(bad, 0.0)
         assert str(posted.value) == str(stepped.value)
-    assert "one entry per joint" in str(posted.value)
     with pytest.raises(TypeError):
         backend.post(targets(model, ["a"] * len(model.joints)), 0.0)  # type: ignore[list-item]
 
