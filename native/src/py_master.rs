@@ -1144,8 +1144,8 @@ impl BusMaster {
     /// Per servo: (servo id, responding, hardware error, temperature °C or None, writes
     /// blocked, ok reads, fault counts by `Detected` value, last event or None).
     fn health_rows<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let c = lock(&self.core);
-        let m = &c.master;
+        // copied out first: `make_event` is Python and must not run under the lock
+        let m = lock(&self.core).master.clone();
         let out = PyList::empty(py);
         for i in 0..m.ids.len() {
             let faults = PyDict::new(py);
