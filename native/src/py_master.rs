@@ -21,7 +21,7 @@ use crate::dynamixel::joints::{Drive, JointMap};
 use crate::dynamixel::link::SimPort;
 use crate::dynamixel::link::{Impair, SimLink as RustLink};
 use crate::dynamixel::master::{Detected, Event, Link, Master, MasterError, Report, Row};
-use crate::dynamixel::paced::{lock, LineThread, Shared};
+use crate::dynamixel::paced::{lock, LineThread, Pace, Shared};
 use crate::py_bus::{packet_error, ServoBus};
 
 create_exception!(
@@ -357,6 +357,8 @@ pub struct BusMaster {
     names: Option<Py<PyTuple>>,
     /// The servo line paced on its own thread (`start_line`), until `stop_line`.
     line: Option<LineThread>,
+    /// The counters of the thread last started (kept after it stops).
+    pace: Option<Arc<Pace>>,
 }
 
 /// What the master's methods and the line's thread share.
@@ -722,6 +724,7 @@ impl BusMaster {
             hw_out: None,
             names: None,
             line: None,
+            pace: None,
         })
     }
 
@@ -1065,6 +1068,7 @@ impl BusMaster {
             line_cycle(&core, &link, &bus, t, watchdog_s)
         })
         .map_err(|e| LineStopped::new_err(format!("the servo line's thread: {e}")))?;
+        self.pace = Some(thread.pace.clone());
         self.line = Some(thread);
         Ok(())
     }
@@ -1087,10 +1091,10 @@ impl BusMaster {
     /// (line cycles run, deadlines skipped by late cycles, posts dropped as older than the
     /// watchdog, fault events dropped unread) of the thread last started.
     fn line_stats(&self) -> (u64, u64, u64, u64) {
-        let (cycles, skipped) = self.line.as_ref().map_or((0, 0), |l| {
+        let (cycles, skipped) = self.pace.as_ref().map_or((0, 0), |p| {
             (
-                l.pace.cycles.load(Ordering::Relaxed),
-                l.pace.skipped.load(Ordering::Relaxed),
+                p.cycles.load(Ordering::Relaxed),
+                p.skipped.load(Ordering::Relaxed),
             )
         });
         let c = lock(&self.core);

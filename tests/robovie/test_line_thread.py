@@ -183,6 +183,8 @@ def test_stop_joins_the_thread_and_later_calls_say_so(model: RobovieModel) -> No
     assert not master.line_running
     backend.stop_line()  # twice is harmless
     n = master.line_stats()[0]
+    assert n >= 2
+    time.sleep(0.02)
     assert master.line_stats()[0] == n  # joined: nothing cycles any more
     with pytest.raises(_native.LineStopped, match="not running"):
         backend.post(targets(model, [0.0] * 11), master.t)
