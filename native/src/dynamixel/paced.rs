@@ -154,8 +154,11 @@ mod tests {
 
     #[test]
     fn an_error_ends_the_thread_and_stop_hands_it_back() {
-        let mut line = LineThread::spawn(0.001, 0.0, |_, k| {
-            if k == 3 {
+        // counted here: k may skip deadlines on a loaded machine
+        let mut calls = 0;
+        let mut line = LineThread::spawn(0.001, 0.0, move |_, _| {
+            calls += 1;
+            if calls == 4 {
                 Err("bad cycle".into())
             } else {
                 Ok(())
