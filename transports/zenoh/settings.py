@@ -57,6 +57,15 @@ CONNECT_RETRY = {"period_init_ms": 20, "period_max_ms": 1000, "period_increase_f
 #: the whole delay; when it does not, the wait is 10-150 ms on a loaded machine
 #: (decision 0165).
 PEER_SCOUTING_DELAY_MS = 250
+#: bytes: the largest payload a node with ``lowlatency = true`` publishes. zenoh's
+#: low-latency transport sends each message as one frame and does not fragment; the put
+#: of a frame longer than the link's batch size raises nothing, the receiving end closes
+#: the link on it and the two reconnect (what was in flight is lost). A TCP link's batch
+#: size is the largest multiple of half its MSS below 64 KiB (49,152 bytes on this
+#: machine's loopback), never below ~32 KiB; this leaves room for the key, the attachment
+#: and zenoh's headers (decision 0149).
+LOWLATENCY_MAX_PAYLOAD = 32_000
+_LOWLATENCY_KEYS = ("transport/unicast/lowlatency", "transport/unicast/qos/enabled")
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -84,6 +93,9 @@ class ZenohSettings:
     drain_batch: int = 512               # messages per loop callback before yielding
     presence_keyexpr: str = "eica/**"    # the liveliness space ``peers()`` tracks
     sequence_numbers: bool = True        # attach (sender, seq) so receivers count gaps
+    #: zenoh's low-latency unicast transport (QoS off: no priorities, no express, no
+    #: batching, payloads of at most 32,000 bytes; docs/deployment.md)
+    lowlatency: bool = False
     #: any other zenoh config key -> value ("connect/retry" = {...})
     extra: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
@@ -106,9 +118,11 @@ class ZenohSettings:
             drain_batch=reader.positive_int("drain_batch", 512) or 512,
             presence_keyexpr=reader.string("presence_keyexpr", "eica/**"),
             sequence_numbers=reader.boolean("sequence_numbers", True),
+            lowlatency=reader.boolean("lowlatency", False),
             extra=reader.table("extra") or {},
         )
         reader.reject_unknown()
+        _check_lowlatency(settings, file, key_prefix)
         try:
             settings.to_zenoh_config()
         except TransportError as exc:
@@ -137,6 +151,8 @@ class ZenohSettings:
             # which left nodes idle for seconds after the router was up; a first retry
             # after 100 ms cost a launch 0.1 s when its node asked a few ms too early).
             entries.append(("connect/retry", CONNECT_RETRY))
+        if self.lowlatency:
+            entries += [(_LOWLATENCY_KEYS[0], True), (_LOWLATENCY_KEYS[1], False)]
         if self.mode == "peer" and "scouting/delay" not in self.extra:
             entries.append(("scouting/delay", PEER_SCOUTING_DELAY_MS))
         entries.extend(self.extra.items())
@@ -147,6 +163,17 @@ class ZenohSettings:
             except zenoh.ZError as exc:
                 raise TransportError(f"zenoh config {path} = {value!r}: {exc}") from exc
         return config
+
+
+def _check_lowlatency(settings: ZenohSettings, file: str, prefix: str) -> None:
+    """One key turns the low-latency transport on: ``lowlatency = true`` (it also turns
+    QoS off, which zenoh requires, and bounds the payload, which zenoh does not check)."""
+    for key in _LOWLATENCY_KEYS:
+        value = settings.extra.get(key)
+        if key in settings.extra and (settings.lowlatency or (key == _LOWLATENCY_KEYS[0]
+                                                             and value is True)):
+            raise ConfigError(file, f"{prefix}.extra.{key}",
+                              f"not set here: {prefix}.lowlatency = true sets it", value)
 
 
 def _tls_entries(tls: TlsSettings) -> list[tuple[str, Any]]:

@@ -41,7 +41,7 @@ from eica_async.lowlevel import Handler, PresenceHandler, intersects, qos_of
 from .gate import WAIT_S, LoopGate
 from .handoff import Handoff, Inbox
 from .kind import ZenohKind
-from .settings import ZenohSettings
+from .settings import LOWLATENCY_MAX_PAYLOAD, ZenohSettings
 
 log = get_logger(__name__)
 
@@ -284,6 +284,8 @@ class ZenohTransport(ZenohKind):
         self._tokens: list[_Token] = []
         self._tracker: _Watch | None = None
         self._sender_id = os.urandom(6)
+        #: bytes: zenoh's low-latency transport resets the link on a longer frame
+        self._max_payload = LOWLATENCY_MAX_PAYLOAD if settings.lowlatency else None
         self._closed = False
         #: the loop's lock, taken when the first arrival handler subscribes (None: not yet;
         #: False: this loop cannot be gated, arrival handlers run on the loop)
@@ -396,6 +398,11 @@ class ZenohTransport(ZenohKind):
             raise TransportError(f"matching status of {key!r}: {exc}") from exc
 
     def _put(self, entry: _Publisher, payload: bytes) -> None:
+        if self._max_payload is not None and len(payload) > self._max_payload:
+            raise TransportError(
+                f"publish on {entry.pub.key_expr}: {len(payload)} bytes, more than the "
+                f"{self._max_payload} a node with [transport.zenoh] lowlatency = true sends "
+                "(zenoh's low-latency transport does not fragment)")
         try:
             if entry.prefix is None:
                 entry.pub.put(payload)
