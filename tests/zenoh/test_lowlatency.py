@@ -21,7 +21,7 @@ from zenoh_helpers import PATIENCE_S, Recorder, free_port, synced, transport_pai
 from eica_async import Codec, ConfigError, QoS, Sample, TransportError
 from transports.zenoh import ZenohSettings, ZenohTransport
 from transports.zenoh.router import router_settings
-from transports.zenoh.settings import LOWLATENCY_MAX_PAYLOAD
+from transports.zenoh.settings import LOWLATENCY_AUTOCONNECT, LOWLATENCY_MAX_PAYLOAD
 
 pytestmark = [pytest.mark.zenoh, pytest.mark.anyio]
 
@@ -44,6 +44,13 @@ def test_the_setting_turns_lowlatency_on_and_qos_off() -> None:
     default = ZenohSettings.from_mapping({}, "node.toml")
     assert zget(default, "transport/unicast/lowlatency") is False
     assert zget(default, "transport/unicast/qos/enabled") is True
+    # of two peers only one dials the other (zenoh lost both links of a simultaneous pair)
+    assert zget(s, "scouting/gossip/autoconnect_strategy") == LOWLATENCY_AUTOCONNECT
+    assert zget(default, "scouting/gossip/autoconnect_strategy") is None  # zenoh's: "always"
+    mine = {"peer": {"to_router": "always", "to_peer": "always"}}
+    own = ZenohSettings.from_mapping(
+        {"lowlatency": True, "extra": {"scouting/gossip/autoconnect_strategy": mine}}, "n.toml")
+    assert zget(own, "scouting/gossip/autoconnect_strategy") == mine
     # `eica launch --router` gives its router the nodes' table
     assert router_settings(s).lowlatency
 

@@ -66,6 +66,13 @@ PEER_SCOUTING_DELAY_MS = 250
 #: and zenoh's headers (decision 0149).
 LOWLATENCY_MAX_PAYLOAD = 32_000
 _LOWLATENCY_KEYS = ("transport/unicast/lowlatency", "transport/unicast/qos/enabled")
+#: with ``lowlatency = true``: of two peers that learn of each other (the router's gossip),
+#: only the one with the greater zid dials. When both dialled at once, zenoh 1.10's
+#: low-latency transport lost both links (its log: "Batch len is invalid") and never
+#: retried: no direct link, so nothing flowed between them (4 of 14 launches of the peer
+#: bench here; decision 0149). Set ``scouting/gossip/autoconnect_strategy`` in ``extra`` to
+#: replace it (e.g. where only one of two peers can reach the other's listener).
+LOWLATENCY_AUTOCONNECT = {"peer": {"to_router": "always", "to_peer": "greater-zid"}}
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -153,6 +160,8 @@ class ZenohSettings:
             entries.append(("connect/retry", CONNECT_RETRY))
         if self.lowlatency:
             entries += [(_LOWLATENCY_KEYS[0], True), (_LOWLATENCY_KEYS[1], False)]
+            if "scouting/gossip/autoconnect_strategy" not in self.extra:
+                entries.append(("scouting/gossip/autoconnect_strategy", LOWLATENCY_AUTOCONNECT))
         if self.mode == "peer" and "scouting/delay" not in self.extra:
             entries.append(("scouting/delay", PEER_SCOUTING_DELAY_MS))
         entries.extend(self.extra.items())
