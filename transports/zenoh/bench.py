@@ -54,16 +54,19 @@ def keys(kind: str) -> tuple[str, str, str]:
 
 
 def bench_zenoh(pings: int = PINGS, flood: int = FLOOD, rounds: int = ROUNDS,
-                paced_s: float = PACED_S, loop: str = "select") -> dict[str, float]:
+                paced_s: float = PACED_S, loop: str = "select",
+                lowlatency: bool = False) -> dict[str, float]:
     """Round-trip latency, one-way throughput and subscriber CPU at 460 Hz, eica vs raw.
 
     ``loop``: the eica side's event loop, "select" (what ``eica node`` runs:
     ``runner.precise_loop``) or "epoll" (asyncio's default). The raw side has none.
+    ``lowlatency``: every session on zenoh's low-latency transport (decision 0149).
     """
     port = _free_port()
-    settings = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",))
+    settings = ZenohSettings(listen=(f"tcp/127.0.0.1:{port}",), lowlatency=lowlatency)
     endpoint = f"tcp/127.0.0.1:{port}"
-    with _peer("raw", endpoint, loop) as raw_peer, _peer("eica", endpoint, loop) as eica_peer:
+    with _peer("raw", endpoint, loop, lowlatency) as raw_peer, \
+            _peer("eica", endpoint, loop, lowlatency) as eica_peer:
         return anyio.run(_drive, settings, raw_peer, eica_peer, pings, flood, rounds, paced_s,
                          backend_options=_loop_options(loop))
 
@@ -281,13 +284,13 @@ class _Peer:
 
 
 @contextlib.contextmanager
-def _peer(kind: str, endpoint: str, loop: str) -> Iterator[_Peer]:
+def _peer(kind: str, endpoint: str, loop: str, lowlatency: bool) -> Iterator[_Peer]:
     env = dict(os.environ)
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
     proc = subprocess.Popen(
         [sys.executable, "-m", "transports.zenoh.bench", "--peer", kind, "--connect", endpoint,
-         "--loop", loop],
+         "--loop", loop, *(["--lowlatency"] if lowlatency else [])],
         stdout=subprocess.PIPE, stdin=subprocess.PIPE, text=True, env=env)
     try:
         yield _Peer(proc)
@@ -329,8 +332,8 @@ class _Counter:
         self.seg, self.count = seg, 0
 
 
-def _peer_raw(endpoint: str) -> None:
-    settings = ZenohSettings(listen=(), connect=(endpoint,))
+def _peer_raw(endpoint: str, lowlatency: bool) -> None:
+    settings = ZenohSettings(listen=(), connect=(endpoint,), lowlatency=lowlatency)
     session = zenoh.open(settings.to_zenoh_config())
     ping, pong_key, data = keys("raw")
     pong = session.declare_publisher(pong_key, priority=zenoh.Priority.DATA,
@@ -353,8 +356,9 @@ def _peer_raw(endpoint: str) -> None:
     session.close()  # type: ignore[no-untyped-call]
 
 
-async def _peer_eica(endpoint: str) -> None:
-    transport = ZenohTransport(ZenohSettings(listen=(), connect=(endpoint,)), Codec())
+async def _peer_eica(endpoint: str, lowlatency: bool) -> None:
+    transport = ZenohTransport(ZenohSettings(listen=(), connect=(endpoint,),
+                                             lowlatency=lowlatency), Codec())
     await transport.start()
     counter = _Counter(_emit)
     ping, pong, data = keys("eica")
@@ -411,15 +415,18 @@ def main(argv: list[str] | None = None, emit: Callable[[str], None] = print) -> 
     parser.add_argument("--connect")
     parser.add_argument("--loop", choices=("select", "epoll"), default="select",
                         help="the eica side's event loop (eica nodes run on select)")
+    parser.add_argument("--lowlatency", action="store_true",
+                        help="zenoh's low-latency transport on every session (decision 0149)")
     args = parser.parse_args(argv)
     if args.peer:  # stdout carries the figures: logs go to stderr
         structlog.configure(logger_factory=structlog.PrintLoggerFactory(sys.stderr))
     if args.peer == "raw":
-        _peer_raw(args.connect)
+        _peer_raw(args.connect, args.lowlatency)
     elif args.peer == "eica":
-        anyio.run(_peer_eica, args.connect, backend_options=_loop_options(args.loop))
+        anyio.run(_peer_eica, args.connect, args.lowlatency,
+                  backend_options=_loop_options(args.loop))
     else:
-        emit(json.dumps(bench_zenoh(loop=args.loop)))
+        emit(json.dumps(bench_zenoh(loop=args.loop, lowlatency=args.lowlatency)))
     return 0
 
 

@@ -64,7 +64,7 @@ PAD = 24          # payload bytes beyond the fields: an encoded ping is 92 bytes
 SYSTEMS = ("eica", "inproc", "dora", "zraw", "zloop")
 #: asked for by name only: eica's receiver on a waking stream instead of ``on_arrival``;
 #: eica under the default timer slack (the sender's ticks grouped in 5 ms slots)
-EXTRA_SYSTEMS = ("eica_stream", "eica_slack")
+EXTRA_SYSTEMS = ("eica_stream", "eica_slack", "eica_ll", "zraw_ll", "zloop_ll")
 #: the timer slack of the bench's eica configs: none, a sender evenly paced (see above)
 EVEN_PACING_S = 0.0
 #: the floors: the same pipeline in plain zenoh-python, no eica (see ``_RAW_NODE``)
@@ -364,14 +364,16 @@ def _free_port() -> int:
 
 
 def _eica_config(inproc: bool, port: int, messages: int, warmup: int,
-                 on_arrival: bool = True, slack_s: float | None = None) -> str:
+                 on_arrival: bool = True, slack_s: float | None = None,
+                 lowlatency: bool = False) -> str:
     if inproc:
         transport = '[transport]\nkind = "inproc"\n'
     else:
         transport = (
             '[transport]\nkind = "zenoh"\n\n[transport.zenoh]\nmode = "peer"\n'
             f'connect = ["tcp/127.0.0.1:{port}"]\nlisten = ["tcp/127.0.0.1:0"]\n'
-            'multicast_scouting = false\n')
+            'multicast_scouting = false\n'
+            + ('lowlatency = true\n' if lowlatency else ''))
     return (
         '[swarm]\nrobot = "peerbench"\nname = "peer"\nseed = 1\n\n[clock]\nmode = "real"\n\n'
         f'{transport}\n[scheduling]\nmin_period_s = 0.0005\n'
@@ -385,11 +387,11 @@ def _eica_config(inproc: bool, port: int, messages: int, warmup: int,
 
 def run_eica(workdir: Path, messages: int, warmup: int, *, inproc: bool,
              env: dict[str, str] | None = None, on_arrival: bool = True,
-             slack_s: float | None = None) -> Run:
+             slack_s: float | None = None, lowlatency: bool = False) -> Run:
     port = _free_port()
     cfg = workdir / ("inproc.toml" if inproc else "zenoh.toml")
-    cfg.write_text(_eica_config(inproc, port, messages, warmup, on_arrival, slack_s),
-                   encoding="utf-8")
+    cfg.write_text(_eica_config(inproc, port, messages, warmup, on_arrival, slack_s,
+                                lowlatency), encoding="utf-8")
     limit = messages / RATE_HZ + 60.0
     eica = [sys.executable, "-m", "eica_async"]
     if inproc:
@@ -444,7 +446,7 @@ def run_dora(workdir: Path, messages: int, warmup: int,
 _RAW_NODE = '''\
 import asyncio, collections, json, os, sys, threading, time
 import msgpack, zenoh
-ROLE, PORT, LOOP = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "loop"
+ROLE, PORT, LOOP, LL = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "loop", sys.argv[4] == "ll"
 RATE, PAD, MESSAGES, WARMUP, OUT = {rate}, {pad}, {messages}, {warmup}, {out!r}
 
 
@@ -458,6 +460,10 @@ def config(mode):
                         "listen/endpoints": ["tcp/127.0.0.1:0"], "scouting/delay": 250,
                         "connect/retry": {{"period_init_ms": 20, "period_max_ms": 1000,
                                           "period_increase_factor": 1.5}}}})
+    if LL:  # zenoh's low-latency unicast transport, as [transport.zenoh] lowlatency = true
+        entries.update({{"transport/unicast/lowlatency": True,
+                        "transport/unicast/qos/enabled": False,
+                        "scouting/gossip/autoconnect_strategy": {autoconnect}}})
     for k, v in entries.items():
         c.insert_json5(k, json.dumps(v))
     return c
@@ -560,8 +566,9 @@ sender(session) if ROLE == "sender" else receiver(session)
 
 _RAW_LAUNCH = '''\
 import subprocess, sys
-node, port, mode, limit = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
-procs = [subprocess.Popen([sys.executable, node, role, port, mode])
+node, port, mode, link = sys.argv[1:5]
+limit = float(sys.argv[5])
+procs = [subprocess.Popen([sys.executable, node, role, port, mode, link])
          for role in ("router", "receiver", "sender")]
 try:
     code = procs[1].wait(limit)
@@ -575,8 +582,10 @@ sys.exit(code)
 
 
 def run_floor(workdir: Path, messages: int, warmup: int, *, loop: bool,
-              env: dict[str, str] | None = None) -> Run:
-    """One round of a floor in plain zenoh-python; ``loop``: an asyncio loop at both ends."""
+              env: dict[str, str] | None = None, lowlatency: bool = False) -> Run:
+    """One round of a floor in plain zenoh-python; ``loop``: an asyncio loop at both ends;
+    ``lowlatency``: zenoh's low-latency transport on all three processes."""
+    from .settings import LOWLATENCY_AUTOCONNECT
     from .transport import ZENOH_RUNTIME_DEFAULT
 
     flow = workdir / "floor"
@@ -585,13 +594,14 @@ def run_floor(workdir: Path, messages: int, warmup: int, *, loop: bool,
     out_file.unlink(missing_ok=True)
     node = flow / "node.py"
     node.write_text(_RAW_NODE.format(rate=RATE_HZ, pad=_dora_pad(), messages=messages,
-                                     warmup=warmup, out=str(out_file)), encoding="utf-8")
+                                     warmup=warmup, out=str(out_file),
+                                     autoconnect=LOWLATENCY_AUTOCONNECT), encoding="utf-8")
     (flow / "launch.py").write_text(_RAW_LAUNCH, encoding="utf-8")
     env = dict(os.environ if env is None else env)
     env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)  # eica's receive workers
     limit = messages / RATE_HZ + 60.0
     argv = [sys.executable, str(flow / "launch.py"), str(node), str(_free_port()),
-            "loop" if loop else "thread", f"{limit:.0f}"]
+            "loop" if loop else "thread", "ll" if lowlatency else "universal", f"{limit:.0f}"]
     _out, spawned, wall, cpu = _run_command(argv, flow, limit + 30.0, env)
     if not out_file.exists():
         raise RuntimeError("the zenoh-python receiver wrote no result")
@@ -616,6 +626,12 @@ def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WAR
         "dora": lambda d: run_dora(d, messages, warmup, env=env),
         "zraw": lambda d: run_floor(d, messages, warmup, loop=False, env=env),
         "zloop": lambda d: run_floor(d, messages, warmup, loop=True, env=env),
+        "eica_ll": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
+                                      slack_s=EVEN_PACING_S, lowlatency=True),
+        "zraw_ll": lambda d: run_floor(d, messages, warmup, loop=False, env=env,
+                                       lowlatency=True),
+        "zloop_ll": lambda d: run_floor(d, messages, warmup, loop=True, env=env,
+                                        lowlatency=True),
     }
     active = [s for s in systems if s != "dora" or why_not_dora is None]
     runs: dict[str, list[Run]] = {s: [] for s in active}
