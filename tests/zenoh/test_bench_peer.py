@@ -15,11 +15,11 @@ KEYS = ("p50_us", "p99_us", "rx_cpu_us_per_msg", "startup_s", "tree_cpu_s")
 
 @pytest.mark.zenoh
 @pytest.mark.slow
-@pytest.mark.timeout(300)  # five systems started from scratch, on a busy 2-core machine
+@pytest.mark.timeout(300)  # six systems started from scratch, on a busy 2-core machine
 def test_a_tiny_run_reports_every_key_of_every_system() -> None:
     figures = peer.bench_peer(messages=20, rounds=1, warmup=5)
     assert "errors" not in figures, figures.get("errors")
-    systems = ["eica", "inproc", *peer.FLOORS]
+    systems = ["eica", "inproc", *peer.FLOORS, "eica_universal"]
     if figures["dora_available"]:
         systems.append("dora")
     else:
@@ -63,17 +63,20 @@ def test_the_receiver_ends_the_run_with_its_figures() -> None:
     assert node.result["latencies_us"] == [0.0] * 10
 
 
-@pytest.mark.parametrize(("on_arrival", "slack_s"), [(True, None), (False, None), (True, 0.0)])
+@pytest.mark.parametrize(("on_arrival", "slack_s", "lowlatency"), [
+    (True, None, True), (False, None, True), (True, 0.0, True), (True, 0.0, False)])
 def test_the_eica_configs_of_the_opt_in_systems_load(on_arrival: bool, slack_s: float | None,
-                                                     tmp_path: Path) -> None:
-    """``eica_stream`` (the waking stream) and ``eica_slack`` (the default timer slack)
-    differ from ``eica`` only in their config: the receiver's ``on_arrival`` and the slack."""
+                                                     lowlatency: bool, tmp_path: Path) -> None:
+    """``eica_stream`` (the waking stream), ``eica_slack`` (the default timer slack) and
+    ``eica_universal`` (zenoh's ordinary transport) differ from ``eica`` only in their
+    config: the receiver's ``on_arrival``, the slack, ``lowlatency``."""
     from eica_async import ComponentRegistry, load_config
 
     path = tmp_path / "peer.toml"
-    path.write_text(peer._eica_config(False, 7447, 20, 5, on_arrival, slack_s),
+    path.write_text(peer._eica_config(False, 7447, 20, 5, on_arrival, slack_s, lowlatency),
                     encoding="utf-8")
     config = load_config(path, ComponentRegistry(peer.COMPONENTS))
     receiver = next(a for a in config.actors if a.name == "receiver")
     assert receiver.params["on_arrival"] is on_arrival
     assert config.scheduling.timer_slack_s == (0.005 if slack_s is None else slack_s)
+    assert config.transport.settings["zenoh"].lowlatency is lowlatency
