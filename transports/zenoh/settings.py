@@ -178,11 +178,13 @@ def _check_lowlatency(settings: ZenohSettings, file: str, prefix: str) -> None:
     """One key turns the low-latency transport on: ``lowlatency = true`` (it also turns
     QoS off, which zenoh requires, and bounds the payload, which zenoh does not check)."""
     for key in _LOWLATENCY_KEYS:
-        value = settings.extra.get(key)
-        if key in settings.extra and (settings.lowlatency or (key == _LOWLATENCY_KEYS[0]
-                                                             and value is True)):
+        if key not in settings.extra:
+            continue
+        value = settings.extra[key]
+        turns_it_on = key == _LOWLATENCY_KEYS[0] and value is True
+        if settings.lowlatency or turns_it_on:
             raise ConfigError(file, f"{prefix}.extra.{key}",
-                              f"not set here: {prefix}.lowlatency = true sets it", value)
+                              f"{prefix}.lowlatency = true instead (it sets this key)", value)
 
 
 def _tls_entries(tls: TlsSettings) -> list[tuple[str, Any]]:
