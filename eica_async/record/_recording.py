@@ -331,3 +331,17 @@ def decode_entries(entries: list[Entry], codec: Codec,
             yield e, codec.decode(e.data)
         except CodecError as exc:
             raise RecordingError(f"{path}: message {e.seq} on {e.key}: {exc}") from exc
+
+
+def decoded_inputs(entries: list[Entry], codec: Codec,
+                   path: str) -> list[tuple[int, str, Message]]:
+    """A replay's inputs as ``(t_ns, key, message)``, in the entries' order; a payload that
+    does not decode is refused as ``decode_entries`` refuses it."""
+    decode = codec.decode
+    out = []
+    for key, t_ns, seq, data in entries:
+        try:
+            out.append((t_ns, key, decode(data)))
+        except CodecError as exc:
+            raise RecordingError(f"{path}: message {seq} on {key}: {exc}") from exc
+    return out

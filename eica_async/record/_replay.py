@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from bisect import bisect_right
 from collections import defaultdict
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -42,7 +41,7 @@ class ReplaySource(Process):
     Params: ClassVar[type[Any]] = ReplayParams
 
     async def on_start(self) -> None:
-        messages: list[tuple[int, str, Message]] = list(self.params.messages)
+        messages: tuple[tuple[int, str, Message], ...] = tuple(self.params.messages)
         self._times = [t for t, _, _ in messages]
         self._queue = [(key, msg) for _, key, msg in messages]
         self._next = 0
@@ -50,16 +49,20 @@ class ReplaySource(Process):
         self._now, self._publish = self.ctx.clock.now, self.ctx.bus.publish
 
     async def step(self) -> None:
-        # what is due: up to the first message after now (times never decrease)
-        start = self._next
-        end = bisect_right(self._times, round(self._now() * 1e9), start)
-        if end == start:
+        # what is due: up to the first message after now (times never decrease); a step
+        # publishes one or two messages, so a walk beats a bisection of all of them
+        i, times = self._next, self._times
+        now_ns = round(self._now() * 1e9)
+        if i == len(times) or times[i] > now_ns:
             return
-        publish, queue = self._publish, self._queue
-        for i in range(start, end):
+        publish, queue, end = self._publish, self._queue, len(times)
+        while True:
             key, msg = queue[i]
             publish(key, msg)
-        self._next = end
+            i += 1
+            if i == end or times[i] > now_ns:
+                break
+        self._next = i
 
     @property
     def done(self) -> bool:

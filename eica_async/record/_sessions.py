@@ -35,7 +35,7 @@ from ._recording import (
     Entry,
     Recorder,
     RecordingError,
-    decode_entries,
+    decoded_inputs,
     read_entries,
 )
 from ._replay import InputKeys, TopicDiff, diff, input_patterns, replay_config
@@ -159,10 +159,13 @@ async def replay(path: str | Path, config: SwarmConfig, registry: ComponentRegis
         keys = InputKeys(patterns)
         recorded_in: list[Entry] = []
         recorded_out: list[Entry] = []
+        # each entry's list found by its key (a few dozen keys, tens of thousands of entries)
+        into = {key: recorded_in if key in keys else recorded_out
+                for key in {e.key for e in entries}}
         for e in entries:
-            (recorded_in if e.key in keys else recorded_out).append(e)
+            into[e.key].append(e)
         # Only the inputs are decoded: outputs are compared as bytes (MCAP's CRCs check them).
-        inputs = [(e.t_ns, e.key, m) for e, m in decode_entries(recorded_in, codec, str(path))]
+        inputs = decoded_inputs(recorded_in, codec, str(path))
         if not inputs:
             raise RecordingError(f"{path}: no messages on the input topics {patterns}")
         del entries
