@@ -11,10 +11,11 @@
 use std::collections::HashMap;
 use std::fmt;
 
-use crc::{Crc, Table, CRC_32_ISO_HDLC};
-
-/// zlib's CRC-32 (MCAP's), slice-by-16: a replay checks ~12 MB of chunks and file.
-static CRC32: Crc<u32, Table<16>> = Crc::<u32, Table<16>>::new(&CRC_32_ISO_HDLC);
+/// zlib's CRC-32 (MCAP's), with the CPU's carry-less multiply where it has one (`crc32fast`):
+/// a replay checks ~12 MB of chunks and file.
+fn crc32(bytes: &[u8]) -> u32 {
+    crc32fast::hash(bytes)
+}
 
 pub const MAGIC: &[u8] = b"\x89MCAP0\r\n";
 pub const HEADER: u8 = 0x01;
@@ -227,7 +228,7 @@ where
                     what: "data end",
                 };
                 let crc = b.u32().map_err(Failure::Scan)?;
-                if crc != 0 && CRC32.checksum(&data[..pos]) != crc {
+                if crc != 0 && crc32(&data[..pos]) != crc {
                     return fail("the data section fails its CRC".into());
                 }
                 return Ok(found);
@@ -282,7 +283,7 @@ where
             bytes.len()
         ));
     }
-    if crc != 0 && CRC32.checksum(bytes) != crc {
+    if crc != 0 && crc32(bytes) != crc {
         return fail("a chunk fails its CRC".into());
     }
     let mut pos = 0;
@@ -381,7 +382,7 @@ mod tests {
     fn chunk_of(records: &[u8], compression: &str) -> Vec<u8> {
         let mut body = vec![0u8; 16];
         body.extend((records.len() as u64).to_le_bytes());
-        body.extend(CRC32.checksum(records).to_le_bytes());
+        body.extend(crc32(records).to_le_bytes());
         body.extend(string(compression));
         let packed: Vec<u8> = if compression.is_empty() {
             records.to_vec()
@@ -404,7 +405,7 @@ mod tests {
         out.extend(chunk_of(&inner, compression));
         out.extend(message(1, 4, 5, b"")); // outside any chunk, earliest
         out.extend(record(0x07, &[0; 12])); // a message index: skipped
-        let crc = CRC32.checksum(&out);
+        let crc = crc32(&out);
         out.extend(record(DATA_END, &crc.to_le_bytes()));
         out
     }
@@ -427,6 +428,16 @@ mod tests {
                 )
             })
             .collect()
+    }
+
+    #[test]
+    fn crc32_is_zlibs() {
+        // the CRC-32 catalogue's check value, and the empty input
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+        assert_eq!(crc32(b""), 0);
+        let long: Vec<u8> = (0..100_000u32).map(|i| (i * 7 % 251) as u8).collect();
+        let slow = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+        assert_eq!(crc32(&long), slow.checksum(&long));
     }
 
     #[test]
