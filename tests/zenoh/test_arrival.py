@@ -86,6 +86,13 @@ def test_a_loop_without_a_selector_is_not_gated() -> None:
 
 # --- over zenoh --------------------------------------------------------------------
 
+def _settle(loop: asyncio.AbstractEventLoop, fut: asyncio.Future[None]) -> None:
+    """From a handler on zenoh's thread: complete ``fut`` on its loop, once. Several
+    arrivals can ask before the loop runs the first request, so the loop checks again."""
+    if not fut.done():
+        loop.call_soon_threadsafe(lambda: fut.done() or fut.set_result(None))
+
+
 async def _publish_until(b: ZenohTransport, done: asyncio.Future[Any], n: int = 0) -> None:
     """Publish ``Sample``s until ``done`` (subscriptions take a moment to reach the peer)."""
     while not done.done():
@@ -146,13 +153,12 @@ async def test_bad_payloads_and_handler_errors_are_refused_and_counted_as_on_the
 
     def handler(_key: str, msg: Message) -> None:
         assert isinstance(msg, Sample)
-        if not first.done():
-            loop.call_soon_threadsafe(first.set_result, None)
+        _settle(loop, first)
         if msg.values.get("boom"):
             raise RuntimeError("a handler's bug")
         got.append(msg.stamp)
-        if msg.values.get("last") and not done.done():
-            loop.call_soon_threadsafe(done.set_result, None)
+        if msg.values.get("last"):
+            _settle(loop, done)
 
     with anyio.fail_after(PATIENCE_S):
         async with transport_pair() as (a, b):
@@ -198,8 +204,7 @@ async def test_closing_under_a_flood_of_arrivals_ends_and_delivers_nothing_after
     def handler(_key: str, msg: Message) -> None:
         if closed[0]:
             after_close.append(msg)
-        if not first.done():
-            loop.call_soon_threadsafe(first.set_result, None)
+        _settle(loop, first)
 
     with anyio.fail_after(PATIENCE_S):
         async with transport_pair() as (a, b):
