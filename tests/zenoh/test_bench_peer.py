@@ -19,7 +19,7 @@ KEYS = ("p50_us", "p99_us", "rx_cpu_us_per_msg", "startup_s", "tree_cpu_s")
 def test_a_tiny_run_reports_every_key_of_every_system() -> None:
     figures = peer.bench_peer(messages=20, rounds=1, warmup=5)
     assert "errors" not in figures, figures.get("errors")
-    systems = ["eica", "inproc", *peer.FLOORS, "eica_universal"]
+    systems = ["eica", "inproc", *peer.FLOORS, "eica_lowlatency"]
     if figures["dora_available"]:
         systems.append("dora")
     else:
@@ -64,11 +64,11 @@ def test_the_receiver_ends_the_run_with_its_figures() -> None:
 
 
 @pytest.mark.parametrize(("on_arrival", "slack_s", "lowlatency"), [
-    (True, None, True), (False, None, True), (True, 0.0, True), (True, 0.0, False)])
+    (True, None, False), (False, None, False), (True, 0.0, False), (True, 0.0, True)])
 def test_the_eica_configs_of_the_opt_in_systems_load(on_arrival: bool, slack_s: float | None,
                                                      lowlatency: bool, tmp_path: Path) -> None:
     """``eica_stream`` (the waking stream), ``eica_slack`` (the default timer slack) and
-    ``eica_universal`` (zenoh's ordinary transport) differ from ``eica`` only in their
+    ``eica_lowlatency`` (zenoh's low-latency transport) differ from ``eica`` only in their
     config: the receiver's ``on_arrival``, the slack, ``lowlatency``."""
     from eica_async import ComponentRegistry, load_config
 

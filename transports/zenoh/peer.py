@@ -30,13 +30,11 @@ Pacing: eica's configs set ``timer_slack_s = 0``, so the sender publishes one pi
 0217) a 500 Hz actor's ticks fall two or three to a 5 ms slot, which is another pipeline:
 bursts, stamped after the slack's delay. That one runs on request as ``eica_slack``.
 
-Transport: eica's configs set ``[transport.zenoh] lowlatency = true`` and the floors
-the same zenoh keys: zenoh's low-latency transport, which a ``put`` writes to the link
-on the publishing thread, for a pipeline with one small message type and nothing that
-needs priorities (decision 0149; docs/deployment.md says what it gives up).
-``eica_universal`` is the same eica pipeline on zenoh's ordinary transport (what a config
-without the key gets), run every time; ``zraw_universal`` and ``zloop_universal`` on
-request.
+Transport: eica's configs and the floors run on zenoh's ordinary transport, what a config
+without ``[transport.zenoh] lowlatency`` gets. ``eica_lowlatency`` is the same eica
+pipeline with ``lowlatency = true`` (zenoh's low-latency transport, which a ``put`` writes
+to the link on the publishing thread; decision 0149, and docs/deployment.md says what it
+gives up), run every time; ``zraw_lowlatency`` and ``zloop_lowlatency`` on request.
 
 Figures per system: p50/p99 latency (us), the receiver process's CPU per measured
 message (us; in one process that CPU includes the sender's), start-up (s), and the
@@ -69,16 +67,16 @@ MESSAGES = 2800
 WARMUP = 250     # 0.5 s of messages, unmeasured: links and the receivers settle
 ROUNDS = 3
 PAD = 24          # payload bytes beyond the fields: an encoded ping is 92 bytes
-SYSTEMS = ("eica", "inproc", "dora", "zraw", "zloop", "eica_universal")
+SYSTEMS = ("eica", "inproc", "dora", "zraw", "zloop", "eica_lowlatency")
 #: asked for by name only: eica's receiver on a waking stream instead of ``on_arrival``;
 #: eica under the default timer slack (the sender's ticks grouped in 5 ms slots); the
-#: floors on zenoh's ordinary transport
-EXTRA_SYSTEMS = ("eica_stream", "eica_slack", "zraw_universal", "zloop_universal")
+#: floors on zenoh's low-latency transport
+EXTRA_SYSTEMS = ("eica_stream", "eica_slack", "zraw_lowlatency", "zloop_lowlatency")
 #: the timer slack of the bench's eica configs: none, a sender evenly paced (see above)
 EVEN_PACING_S = 0.0
-#: the bench's eica configs and floors run on zenoh's low-latency transport
-#: (``[transport.zenoh] lowlatency = true``, see above); ``*_universal``: the ordinary one
-LOWLATENCY = True
+#: the bench's eica configs and floors run on zenoh's ordinary transport (see above);
+#: ``*_lowlatency``: with ``[transport.zenoh] lowlatency = true``
+LOWLATENCY = False
 #: the floors: the same pipeline in plain zenoh-python, no eica (see ``_RAW_NODE``)
 FLOORS = ("zraw", "zloop")
 _ROUND_TIMEOUT_S = 120.0
@@ -642,10 +640,12 @@ def bench_peer(messages: int = MESSAGES, rounds: int = ROUNDS, warmup: int = WAR
                                     lowlatency=LOWLATENCY),
         "zloop": lambda d: run_floor(d, messages, warmup, loop=True, env=env,
                                      lowlatency=LOWLATENCY),
-        "eica_universal": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
-                                             slack_s=EVEN_PACING_S),
-        "zraw_universal": lambda d: run_floor(d, messages, warmup, loop=False, env=env),
-        "zloop_universal": lambda d: run_floor(d, messages, warmup, loop=True, env=env),
+        "eica_lowlatency": lambda d: run_eica(d, messages, warmup, inproc=False, env=env,
+                                              slack_s=EVEN_PACING_S, lowlatency=True),
+        "zraw_lowlatency": lambda d: run_floor(d, messages, warmup, loop=False, env=env,
+                                               lowlatency=True),
+        "zloop_lowlatency": lambda d: run_floor(d, messages, warmup, loop=True, env=env,
+                                                lowlatency=True),
     }
     active = [s for s in systems if s != "dora" or why_not_dora is None]
     runs: dict[str, list[Run]] = {s: [] for s in active}
@@ -705,7 +705,7 @@ def _ratios(f: dict[str, Any]) -> None:
     for k in ("p50_us", "p99_us", "rx_cpu_us_per_msg", "startup_s", "tree_cpu_s"):
         d = f.get(f"dora_{k}")
         for system, prefix in (("eica", "ratio"),
-                               *((x, f"ratio_{x}") for x in (*FLOORS, "eica_universal"))):
+                               *((x, f"ratio_{x}") for x in (*FLOORS, "eica_lowlatency"))):
             e = f.get(f"{system}_{k}")
             if e is not None and d:
                 f[f"{prefix}_{k}"] = round(e / d, 3)
