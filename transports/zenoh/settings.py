@@ -57,21 +57,14 @@ CONNECT_RETRY = {"period_init_ms": 20, "period_max_ms": 1000, "period_increase_f
 #: the whole delay; when it does not, the wait is 10-150 ms on a loaded machine
 #: (decision 0165).
 PEER_SCOUTING_DELAY_MS = 250
-#: bytes: the largest payload a node with ``lowlatency = true`` publishes. zenoh's
-#: low-latency transport sends each message as one frame and does not fragment; the put
-#: of a frame longer than the link's batch size raises nothing, the receiving end closes
-#: the link on it and the two reconnect (what was in flight is lost). A TCP link's batch
-#: size is the largest multiple of half its MSS below 64 KiB (49,152 bytes on this
-#: machine's loopback), never below ~32 KiB; this leaves room for the key, the attachment
-#: and zenoh's headers (decision 0149).
+#: bytes: the largest payload a node with ``lowlatency = true`` publishes. That transport
+#: does not fragment: a frame over the link's batch size (never below ~32 KiB on TCP) makes
+#: the receiver close the link, losing what was in flight (decision 0149).
 LOWLATENCY_MAX_PAYLOAD = 32_000
 _LOWLATENCY_KEYS = ("transport/unicast/lowlatency", "transport/unicast/qos/enabled")
-#: with ``lowlatency = true``: of two peers that learn of each other (the router's gossip),
-#: only the one with the greater zid dials. When both dialled at once, zenoh 1.10's
-#: low-latency transport lost both links (its log: "Batch len is invalid") and never
-#: retried: no direct link, so nothing flowed between them (4 of 14 launches of the peer
-#: bench here; decision 0149). Set ``scouting/gossip/autoconnect_strategy`` in ``extra`` to
-#: replace it (e.g. where only one of two peers can reach the other's listener).
+#: with ``lowlatency = true``: of two peers that learn of each other, only the one with the
+#: greater zid dials; when both dialled at once, zenoh 1.10's low-latency transport lost
+#: both links for good (decision 0149). ``extra`` can replace it.
 LOWLATENCY_AUTOCONNECT = {"peer": {"to_router": "always", "to_peer": "greater-zid"}}
 
 
