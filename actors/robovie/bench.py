@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .hal import SimulatedServoBackend
-from .model import RAD_PER_COUNT, RobovieModel
+from .model import RobovieModel
 from .protocol import Instruction
 from .safety import SafetyGovernor
 
@@ -95,9 +95,8 @@ def realtime_cpu_percent(model: RobovieModel, hz: float = 200.0, seconds: float 
     backend = SimulatedServoBackend(model, seed=0)
     master = backend.master
     backend.connect(0.0)
-    zero = np.array([j.zero_raw for j in model.joints], dtype=float)
-    sign = np.array([j.direction for j in model.joints], dtype=float)
-    goals = [_Goals(tuple(((row - zero) * sign * RAD_PER_COUNT).tolist()), None, True)
+    goals = [_Goals(tuple(j.from_raw(int(r)) for j, r in zip(model.joints, row, strict=True)),
+                    None, True)
              for row in _goal_sequence(model, 1000)]
     period, post_period = 1.0 / hz, 1.0 / post_hz
     window_s = seconds / windows
