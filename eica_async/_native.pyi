@@ -474,18 +474,24 @@ def pointed_part(tips: list[_Vec3], parts: list[_Vec3], radius: float, /) -> int
     """The index of the part of ``parts`` m an index tip of ``tips`` m is within ``radius``
     m of (the nearest, the last of equals), -1 for none."""
 
+class FocusSettings:
+    """How the hands, the arc and the line of sight settle the attended focus: an
+    ``AttentionParams``' ``hand_tolerance`` (rad), ``arc_search`` and ``snap``, and a
+    ``GazeFocusParams``' ``angular_tolerance`` (rad), ``fallback_distance`` (m) and
+    ``min_depth`` (m), checked there. Built once, handed to every focus call."""
+    def __init__(self, *, hand_tolerance: float, arc_search: bool, snap: bool,
+                 angular_tolerance: float, fallback_distance: float,
+                 min_depth: float) -> None: ...
+
 def attended_focus(position: _Vec3, est: _Vec3, targets: list[_Vec3], n_parts: int,
-                   pointed: int, head: _Vec3 | None, hand_tolerance: float,
-                   arc_search: bool, snap: bool, angular_tolerance: float,
-                   fallback_distance: float, min_depth: float, /
+                   pointed: int, head: _Vec3 | None, settings: FocusSettings, /
                    ) -> tuple[_Vec3, int, float]:
     """``actors.gaze.attention.attended_focus``: (point m, target index or -1, angle rad or
     NaN). ``ValueError`` for ``n_parts`` over ``len(targets)``."""
 
 def attention_focus(frames: Iterable[_Frame], left: int, right: int, targets: list[_Vec3],
                     n_parts: int, position: _Vec3, est: _Vec3, head: _Vec3 | None,
-                    radius: float, hand_tolerance: float, arc_search: bool, snap: bool,
-                    angular_tolerance: float, fallback_distance: float, min_depth: float, /
+                    radius: float, settings: FocusSettings, /
                     ) -> tuple[int, _Vec3, int, float]:
     """Gaze-Map's attended focus in one call: ``index_tips(frames, left, right)``, the part
     of ``targets[:n_parts]`` they point at (``pointed_part`` within ``radius``), then

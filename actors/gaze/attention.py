@@ -217,30 +217,30 @@ def pointed_part(tips: list[Vec], parts: list[Vec], radius: float) -> int:
     return _native.pointed_part(tips, parts, radius)
 
 
+def focus_settings(params: AttentionParams, focus_params: Any) -> _native.FocusSettings:
+    """The native record of how the hands, the arc and the line of sight settle the focus,
+    built once from an `AttentionParams` and a `GazeFocusParams`."""
+    return _native.FocusSettings(
+        hand_tolerance=params.hand_tolerance, arc_search=params.arc_search, snap=params.snap,
+        angular_tolerance=focus_params.angular_tolerance,
+        fallback_distance=focus_params.fallback_distance, min_depth=focus_params.min_depth)
+
+
 def attended_focus(position: Any, direction: Any, targets: Any, n_parts: int,
                    pointed: int, params: AttentionParams, focus_params: Any,
                    head: Any = None) -> GazeFocus:
     """The gaze focus along the estimated line of sight; a pointed-at part (index < n_parts)
     within `hand_tolerance` of it wins over the nearest scene point. With `arc_search` and
     the head's line of sight `head`, a focus on nothing becomes the scene point nearest the
-    arc from the head to the estimate, if within the focus's tolerance."""
-    point, target, angle = attended_focus_floats(position, direction, targets, n_parts,
-                                                 pointed, params, focus_params, head)
-    return GazeFocus(np.array(point), target, angle)
-
-
-def attended_focus_floats(position: Any, direction: Any, targets: Any, n_parts: int,
-                          pointed: int, params: AttentionParams, focus_params: Any,
-                          head: Any = None) -> tuple[Vec, int, float]:
-    """`attended_focus` as (point, target, angle), the point 3 plain floats (the native
-    core's, native/src/attention.rs)."""
+    arc from the head to the estimate, if within the focus's tolerance (the native core's,
+    native/src/attention.rs)."""
     est = (float(direction[0]), float(direction[1]), float(direction[2]))
     rows = _rows3(targets)
-    return _native.attended_focus(
+    point, target, angle = _native.attended_focus(
         _point3(position, "position"), est, rows, min(max(n_parts, 0), len(rows)), pointed,
         _vec3(head, "head") if params.arc_search and head is not None else None,
-        params.hand_tolerance, params.arc_search, params.snap,
-        focus_params.angular_tolerance, focus_params.fallback_distance, focus_params.min_depth)
+        focus_settings(params, focus_params))
+    return GazeFocus(np.array(point), target, angle)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -261,6 +261,7 @@ class AttentionMapProcess(GazeMapProcess):
         self.inference = GazeInference(p.attention)
         self._gaze_key = self.key(HUMAN_GAZE)
         self._tips = self.stream(MARKERS, maxsize=64) if p.attention.average_tips else None
+        self._settings = focus_settings(p.attention, p.focus)
 
     def focus(self, now: float, human: HeadPose, frame: MarkerFrame, parts: list[Vec3],
               targets: list[Vec3]) -> tuple[Vec, int, float]:
@@ -268,7 +269,7 @@ class AttentionMapProcess(GazeMapProcess):
         estimate goes out as ``percept/human_gaze``. The index tips, the part they point
         at and the focus are one native call (``_native.attention_focus``)."""
         p: AttentionMapParams = self.params
-        a, f = p.attention, p.focus
+        a = p.attention
         noise = self._noise.value
         ratio = noise.values.get("ratio", 1.0) if noise is not None else 1.0
         est = self.inference.step_floats(now, human.direction, ratio)
@@ -278,8 +279,7 @@ class AttentionMapProcess(GazeMapProcess):
         try:
             pointed, point, target, angle = _native.attention_focus(
                 frames, L_INDEX, R_INDEX, targets, len(parts), human.position, est,
-                human.direction, a.hand_radius, a.hand_tolerance, a.arc_search, a.snap,
-                f.angular_tolerance, f.fallback_distance, f.min_depth)
+                human.direction, a.hand_radius, self._settings)
         except (TypeError, ValueError) as exc:  # a frame's arrays, a pose not 3 floats
             raise GazeInputError(str(exc)) from None
         if pointed >= 0:

@@ -25,6 +25,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySpectralVad>()?;
     m.add_function(wrap_pyfunction!(polar_rotation, m)?)?;
     m.add_class::<PyGazeInference>()?;
+    m.add_class::<FocusSettings>()?;
     m.add_function(wrap_pyfunction!(index_tips, m)?)?;
     m.add_function(wrap_pyfunction!(arc_focus, m)?)?;
     m.add_function(wrap_pyfunction!(pointed_part, m)?)?;
@@ -718,14 +719,50 @@ fn pointed_part(tips: Vec<Vec3>, parts: Vec<Vec3>, radius: f64) -> i64 {
     crate::attention::pointed_part(&tips, &parts, radius).map_or(-1, |k| k as i64)
 }
 
+/// How the hands, the arc and the line of sight settle the attended focus: an
+/// `AttentionParams`' say (`hand_tolerance` rad, `arc_search`, `snap`) and a
+/// `GazeFocusParams`' (`angular_tolerance` rad, `fallback_distance` m, `min_depth` m), both
+/// checked there; built once by the actor and handed to every focus call.
+#[pyclass(name = "FocusSettings", module = "eica_async._native", frozen)]
+struct FocusSettings {
+    hand: crate::attention::HandParams,
+    focus: FocusParams,
+}
+
+#[pymethods]
+impl FocusSettings {
+    #[new]
+    #[pyo3(signature = (*, hand_tolerance, arc_search, snap, angular_tolerance,
+                        fallback_distance, min_depth))]
+    fn new(
+        hand_tolerance: f64,
+        arc_search: bool,
+        snap: bool,
+        angular_tolerance: f64,
+        fallback_distance: f64,
+        min_depth: f64,
+    ) -> Self {
+        FocusSettings {
+            hand: crate::attention::HandParams {
+                hand_tolerance,
+                arc_search,
+                snap,
+            },
+            focus: FocusParams {
+                angular_tolerance,
+                fallback_distance,
+                min_depth,
+            },
+        }
+    }
+}
+
 /// `attended_focus` (native/src/attention.rs): the focus along the estimate `est` from
 /// `position` among `targets` m, the first `n_parts` of them parts, a part `pointed` at
-/// (-1: none), the head's line of sight `head` (None: no arc search): ``(point, target or
-/// -1, angle rad or NaN)``.
+/// (-1: none), the head's line of sight `head` (None: no arc search), under `settings`:
+/// ``(point, target or -1, angle rad or NaN)``.
 #[pyfunction]
-#[pyo3(signature = (position, est, targets, n_parts, pointed, head, hand_tolerance, arc_search,
-                    snap, angular_tolerance, fallback_distance, min_depth, /))]
-#[allow(clippy::too_many_arguments)] // the parameters of two records, flat across the seam
+#[pyo3(signature = (position, est, targets, n_parts, pointed, head, settings, /))]
 fn attended_focus(
     position: Vec3,
     est: Vec3,
@@ -733,12 +770,7 @@ fn attended_focus(
     n_parts: usize,
     pointed: i64,
     head: Option<Vec3>,
-    hand_tolerance: f64,
-    arc_search: bool,
-    snap: bool,
-    angular_tolerance: f64,
-    fallback_distance: f64,
-    min_depth: f64,
+    settings: &FocusSettings,
 ) -> PyResult<(Vec3, i64, f64)> {
     let targets: Vec<[f64; 3]> = targets.into_iter().map(v3).collect();
     let pointed = usize::try_from(pointed).ok();
@@ -749,14 +781,7 @@ fn attended_focus(
         n_parts,
         pointed,
         head.map(v3),
-        &records(
-            hand_tolerance,
-            arc_search,
-            snap,
-            angular_tolerance,
-            fallback_distance,
-            min_depth,
-        ),
+        settings,
     )
 }
 
@@ -766,9 +791,8 @@ fn attended_focus(
 /// with it: ``(pointed or -1, point, target or -1, angle rad or NaN)``.
 #[pyfunction]
 #[pyo3(signature = (frames, left, right, targets, n_parts, position, est, head, radius,
-                    hand_tolerance, arc_search, snap, angular_tolerance, fallback_distance,
-                    min_depth, /))]
-#[allow(clippy::too_many_arguments)] // the parameters of two records, flat across the seam
+                    settings, /))]
+#[allow(clippy::too_many_arguments)] // the frames' markers, the scene and the head's pose
 fn attention_focus(
     frames: &Bound<'_, PyAny>,
     left: usize,
@@ -779,12 +803,7 @@ fn attention_focus(
     est: Vec3,
     head: Option<Vec3>,
     radius: f64,
-    hand_tolerance: f64,
-    arc_search: bool,
-    snap: bool,
-    angular_tolerance: f64,
-    fallback_distance: f64,
-    min_depth: f64,
+    settings: &FocusSettings,
 ) -> PyResult<(i64, Vec3, i64, f64)> {
     let targets: Vec<[f64; 3]> = targets.into_iter().map(v3).collect();
     let tips = tips_of(frames, left, right)?;
@@ -797,39 +816,9 @@ fn attention_focus(
         n_parts,
         pointed,
         head.map(v3),
-        &records(
-            hand_tolerance,
-            arc_search,
-            snap,
-            angular_tolerance,
-            fallback_distance,
-            min_depth,
-        ),
+        settings,
     )?;
     Ok((pointed.map_or(-1, |k| k as i64), point, target, angle))
-}
-
-/// The two parameter records both focus seams take flat.
-fn records(
-    hand_tolerance: f64,
-    arc_search: bool,
-    snap: bool,
-    angular_tolerance: f64,
-    fallback_distance: f64,
-    min_depth: f64,
-) -> (crate::attention::HandParams, FocusParams) {
-    (
-        crate::attention::HandParams {
-            hand_tolerance,
-            arc_search,
-            snap,
-        },
-        FocusParams {
-            angular_tolerance,
-            fallback_distance,
-            min_depth,
-        },
-    )
 }
 
 fn focus_of(
@@ -839,7 +828,7 @@ fn focus_of(
     n_parts: usize,
     pointed: Option<usize>,
     head: Option<[f64; 3]>,
-    (hand, focus): &(crate::attention::HandParams, FocusParams),
+    settings: &FocusSettings,
 ) -> PyResult<(Vec3, i64, f64)> {
     if n_parts > targets.len() {
         return Err(PyValueError::new_err(format!(
@@ -853,8 +842,8 @@ fn focus_of(
         targets,
         pointed.filter(|&k| k < n_parts),
         head.as_ref(),
-        hand,
-        focus,
+        &settings.hand,
+        &settings.focus,
     );
     Ok((t3(f.point), f.target.map_or(-1, |k| k as i64), f.angle))
 }

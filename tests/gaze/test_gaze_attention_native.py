@@ -13,7 +13,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from actors.gaze.attention import AttentionParams, GazeInference, attended_focus_floats, index_tips
+from actors.gaze.attention import (
+    AttentionParams,
+    GazeInference,
+    attended_focus,
+    focus_settings,
+    index_tips,
+)
 from actors.gaze.errors import GazeInputError
 from actors.gaze.gazefocus import GazeFocusParams
 from actors.gaze.messages import MarkerFrame
@@ -217,6 +223,11 @@ def foci(draw: Any) -> tuple[Any, ...]:
     return pos, est, targets, n_parts, pointed, params, focus, head if with_head else None
 
 
+def _focus(*args: Any) -> tuple[Any, int, float]:
+    f = attended_focus(*args)
+    return tuple(f.point.tolist()), f.target, f.angle
+
+
 def _same_focus(got: tuple[Any, int, float], want: tuple[Any, int, float]) -> None:
     (gp, gt, ga), (wp, wt, wa) = got, want
     assert gt == wt
@@ -230,7 +241,7 @@ def test_native_attended_focus_is_the_oracles_bit_for_bit(case: tuple[Any, ...])
     pos, est, targets, n_parts, pointed, params, focus, head = case
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         want = oracle.attended_focus(pos, est, targets, n_parts, pointed, params, focus, head)
-    got = attended_focus_floats(pos, est, targets, n_parts, pointed, params, focus, head)
+    got = _focus(pos, est, targets, n_parts, pointed, params, focus, head)
     _same_focus(got, want)
 
 
@@ -253,20 +264,22 @@ def test_the_one_call_focus_is_its_parts(case: tuple[Any, ...],
         frames.append(MarkerFrame(0.0, positions, valid))
     tips = index_tips(frames)
     pointed = _native.pointed_part(tips, targets[:n_parts], 0.08)
-    want = attended_focus_floats(pos, est, targets, n_parts, pointed, params, focus, head)
+    want = _focus(pos, est, targets, n_parts, pointed, params, focus, head)
     got = _native.attention_focus(
         frames, 20, 21, targets, n_parts, pos, est, head if params.arc_search else None,
-        0.08, params.hand_tolerance, params.arc_search, params.snap,
-        focus.angular_tolerance, focus.fallback_distance, focus.min_depth)
+        0.08, focus_settings(params, focus))
     assert got[0] == pointed
     _same_focus(got[1:], want)
 
 
 def test_the_one_call_focus_refuses_what_index_tips_refuses() -> None:
+    rule = _native.FocusSettings(hand_tolerance=0.4, arc_search=True, snap=True,
+                                 angular_tolerance=0.2, fallback_distance=1.0,
+                                 min_depth=0.1)
     flat = MarkerFrame(0.0, np.zeros(84, dtype=np.float32), np.ones(28, dtype=bool))
     with pytest.raises(ValueError, match=r"frames\[0\]\.positions"):
         _native.attention_focus([flat], 20, 21, [], 0, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0),
-                                None, 0.08, 0.4, True, True, 0.2, 1.0, 0.1)
+                                None, 0.08, rule)
     with pytest.raises(ValueError, match="n_parts"):
         _native.attention_focus([], 20, 21, [], 1, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0),
-                                None, 0.08, 0.4, True, True, 0.2, 1.0, 0.1)
+                                None, 0.08, rule)
