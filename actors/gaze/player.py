@@ -66,6 +66,8 @@ class ScenarioPlayer(Process):
     Params: ClassVar[type[Any]] = PlayerParams
     base_rate_hz: ClassVar[float] = 460.0
     replay_source: ClassVar[bool] = True
+    #: its step publishes a frame for each tick ``due_ticks`` lists (decision 0223)
+    one_step_per_slot: ClassVar[bool] = True
     output_ports: ClassVar[tuple[Topic[Any], ...]] = (
         MARKERS, SOUND, CONFIRMING_NOTE, HEAD_LAYOUT, UTTERANCE, TRACKED_HEAD)
 
@@ -101,9 +103,9 @@ class ScenarioPlayer(Process):
         self._confirm_ends = sorted(s.confirming[:, 1].tolist())
 
     async def step(self) -> None:
-        # One frame per tick served, stamped with the tick's own time: a late loop's skipped
-        # ticks are published here too, so none is lost (decision 0217). In virtual time
-        # the one tick is ``now``.
+        # Each tick served publishes what falls due at it, stamped with the tick's own time:
+        # a late loop's skipped ticks (decision 0217) and the ticks of one timer slot served
+        # by one step (0223) lose nothing. In virtual time the one tick is ``now``.
         due = self.ctx.due_ticks() or [self.ctx.clock.now()]
         publish = self.ctx.bus.publish
         rate, positions, valid, key = self._rate, self._positions, self._valid, self._markers_key
@@ -115,11 +117,15 @@ class ScenarioPlayer(Process):
                 return
             publish(key, MarkerFrame(now, positions[i], valid[i]))
             self._last_tick = now
-        if self._track is not None:
-            self._publish_track(now)
-        if now < self._sound_next and now < self._note_next and now < self._layout_next:
-            return
+            if self._track is not None:
+                self._publish_track(now)
+            if now >= self._sound_next or now >= self._note_next or now >= self._layout_next:
+                self._publish_blocks(now)
+
+    def _publish_blocks(self, now: float) -> None:
+        """The sound block, the annotation and the head layout whose time has come."""
         p: PlayerParams = self.params
+        publish = self.ctx.bus.publish
         if now >= self._sound_next:
             self._publish_sound(now, p.sound_block_s)
         if now >= self._note_next:

@@ -111,6 +111,9 @@ class Actor:
     base_rate_hz: ClassVar[float] = 10.0
     #: a sensor source: replay stands in for it with the recorded inputs
     replay_source: ClassVar[bool] = False
+    #: one step serves all of its ticks due in one timer-slack slot (``ctx.due_ticks``
+    #: lists them): a real-time node with a slack steps it once a slot, not once a tick
+    one_step_per_slot: ClassVar[bool] = False
     #: the topics this kind reads (``optional(t)`` for one it does without); the config's
     #: graph check (``eica_async._core.graph``) finds a producer for every other one
     input_ports: ClassVar[tuple[InputPort, ...]] = ()

@@ -9,7 +9,9 @@ both are counted.
 In real time a node may round its timer wake-ups up onto a grid of ``slack``
 seconds (``slot_of``; decision 0217), so that the ticks of many actors due within
 one slot run in one wake-up of the loop. A tick the slack delays is on time: only
-ticks whose slot had passed when the previous step ended are skipped.
+ticks whose slot had passed when the previous step ended are skipped. An actor that
+serves several ticks with one step (``Actor.one_step_per_slot``) takes all its ticks
+of a slot at once (``take_slot``); they are served ticks, not skipped ones.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ class Ticking:
     skipped: int = 0        # ticks those overruns cost
     #: ticks skipped just before ``next_deadline`` (``due`` lists them for a catch-up)
     missed: int = 0
+    #: ticks ``take_slot`` passed over just before ``next_deadline``, served by its step
+    taken: int = 0
     generation: int = 0     # bumped on every reschedule; stale heap entries carry an old one
     #: derived from the attentionality; kept so the hot path does not recompute it
     period_s: float | None = None
@@ -61,7 +65,27 @@ class Ticking:
         if self.period_s is not None:
             due = now if self.last_tick is None else max(now, self.last_tick + self.period_s)
             self.anchor, self.k, self.next_deadline = due, 0, due
-        self.missed = 0
+        self.missed = self.taken = 0
+
+    def take_slot(self, slack: float) -> list[float]:
+        """The ticks due in ``next_deadline``'s slot (of ``slack`` > 0 seconds) from it on,
+        oldest first, for one step to serve: ``next_deadline`` moves on to the last, and
+        the ones passed over are counted as ticks here (``due`` lists them)."""
+        first = self.next_deadline
+        period = self.period_s
+        if period is None:
+            return [first]
+        if self.anchor is None:
+            self.anchor, self.k = first, 0
+        anchor, k, n = self.anchor, self.k, slot_index(first, slack)
+        ticks = [first]
+        while slot_index(nxt := anchor + (k + len(ticks)) * period, slack) == n:
+            ticks.append(nxt)
+        taken = len(ticks) - 1
+        self.k, self.next_deadline = k + taken, ticks[-1]
+        self.taken += taken
+        self.ticks += taken
+        return ticks
 
     def after_step(self, deadline: float, now: float, due_until: float = -math.inf
                    ) -> float | None:
@@ -72,6 +96,7 @@ class Ticking:
         timer slack) is due in this same wake-up, not missed."""
         self.ticks += 1
         self.last_tick = deadline
+        self.taken = 0
         period = self.period_s
         if period is None:
             return None
@@ -102,14 +127,16 @@ class Ticking:
 
     def due(self) -> list[float]:
         """The deadlines the step now running serves: the ticks skipped just before it
-        (a late loop, an overrun), oldest first, then its own (``last_tick``). A source
-        that must not lose samples (the scenario player) publishes one for each."""
+        (a late loop, an overrun), then those of its slot it took (``take_slot``), oldest
+        first, then its own (``last_tick``). A source that must not lose samples (the
+        scenario player) publishes one for each."""
         if self.last_tick is None:
             return []
-        if not self.missed or self.anchor is None or self.period_s is None:
+        before = self.missed + self.taken
+        if not before or self.anchor is None or self.period_s is None:
             return [self.last_tick]
         a, p, k = self.anchor, self.period_s, self.k
-        return [*(a + (k - m) * p for m in range(self.missed, 0, -1)), self.last_tick]
+        return [*(a + (k - m) * p for m in range(before, 0, -1)), self.last_tick]
 
     def rate_hz(self) -> float:
         return 0.0 if self.period_s is None else 1.0 / self.period_s

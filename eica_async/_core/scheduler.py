@@ -13,7 +13,8 @@ waking stream), so an actor blocked in I/O holds up no one else. Under a timer
 slack (``[scheduling] timer_slack_s``, decision 0217) the timed wake-ups are
 rounded up onto a grid of slots, and one timer per slot wakes every actor due in
 it, in deadline order: one loop wake-up for many actors' ticks. Wakes stay
-immediate.
+immediate. An actor marked ``one_step_per_slot`` is stepped once a slot, at the slot's
+last tick of its, and serves the earlier ones in that step (``ctx.due_ticks``).
 """
 
 from __future__ import annotations
@@ -203,23 +204,31 @@ class RealScheduler(Scheduler):
             wait = (functools.partial(self._wait_slot, h, loop) if slack
                     else functools.partial(_wait, h, loop))
         clock = self.clock
+        ticking = h.ticking
+        per_slot = bool(slack) and h.actor.one_step_per_slot
         while not h.is_dropped:
             h.poked = False
             if h.wake_pending:
                 h.wake_pending = False
                 await self._supervised(h)
                 continue
-            period = h.ticking.period()
+            period = ticking.period()
             if period is None:
                 await wait(None, 0.0)
                 continue
-            deadline = h.ticking.next_deadline
+            deadline = ticking.next_deadline
             due = slot_of(deadline, slack)
             delay = due - clock.now()
             if delay > 0 and await wait(clock.to_real(delay), deadline):
                 continue  # poked: attentionality, a wake or a drop changed the plan
+            if per_slot:  # its slot's later ticks too, in this one step
+                ticks = ticking.take_slot(slack)
+                deadline = ticks[-1]
+            else:
+                ticks = None
             if h.lateness is not None:
-                h.lateness.append(clock.now() - deadline)
+                now = clock.now()
+                h.lateness.extend(now - d for d in ticks or (deadline,))
             await self._periodic(h, deadline, slack)
 
     async def _wait_slot(self, h: Handle, loop: asyncio.AbstractEventLoop,

@@ -84,6 +84,40 @@ def test_late_and_coalesced_ticks_lose_and_repeat_no_frame(scenario: Scenario) -
         assert np.array_equal(f.positions, scenario.positions[i], equal_nan=True)
 
 
+def _sent(bus: _Bus) -> list[tuple[str, str, float]]:
+    return [(k, type(m).__name__, m.stamp) for k, m in bus.sent]
+
+
+def test_a_slot_served_in_one_step_publishes_what_each_tick_would(scenario: Scenario) -> None:
+    # every message, in order, with the stamp one step per tick gives it: the frames and
+    # also the sound blocks and notes that fall due at a tick inside the slot (decision 0223)
+    assert ScenarioPlayer.one_step_per_slot
+    rate, slack = scenario.rate_hz, 0.005
+    end = len(scenario.positions) / rate + 0.05  # past the last frame: all are served
+    ticking = Ticking(1.0 / rate, 1.0, 0.0005, 60.0)
+    one, bus_one, clock_one = _player(scenario, ticking)
+    while ticking.next_deadline <= end:
+        d = clock_one._now = ticking.last_tick = ticking.next_deadline
+        _step(one)
+        ticking.after_step(d, d)
+    slotted = Ticking(1.0 / rate, 1.0, 0.0005, 60.0)
+    player, bus, clock = _player(scenario, slotted)
+    rng = random.Random(5)
+    while slotted.next_deadline <= end:
+        first = slotted.next_deadline
+        clock._now = max(clock._now, slot_of(first, slack) + rng.choice([0.0, 0.0, 0.011]))
+        d = slotted.last_tick = slotted.take_slot(slack)[-1]
+        _step(player)
+        slotted.after_step(d, slot_floor(clock._now, slack), slot_of(d, slack))
+    assert slotted.skipped > 5  # late now and then
+    assert _sent(bus) == _sent(bus_one)  # the same ticks' times, bit for bit
+    sounds = [m for _k, m in bus.sent if type(m).__name__ == "SoundBlock"]
+    sounds_one = [m for _k, m in bus_one.sent if type(m).__name__ == "SoundBlock"]
+    assert len(sounds) > 10
+    assert all(np.array_equal(a.samples, b.samples) for a, b in zip(sounds, sounds_one,
+                                                                    strict=True))
+
+
 def test_one_tick_is_the_frame_at_its_time_as_before(scenario: Scenario) -> None:
     ticking = Ticking(1.0 / 92.0, 1.0, 0.0005, 60.0)  # the golden replay's decimating rate
     ticking.anchor, ticking.k, ticking.next_deadline = 0.0, 0, 0.0
