@@ -83,7 +83,7 @@ class Ticking:
             ticks.append(nxt)
         taken = len(ticks) - 1
         self.k, self.next_deadline = k + taken, ticks[-1]
-        self.taken += taken
+        self.taken = taken
         self.ticks += taken
         return ticks
 
