@@ -12,7 +12,7 @@ use std::sync::Arc;
 use smallvec::{smallvec, SmallVec};
 
 use super::protocol::{self as p, inst, status_error as se, PacketError, PacketView, StreamParser};
-use super::servo::{Servo, ServoSpec};
+use super::servo::{Data, Servo, ServoSpec};
 use super::table::{addr, Layout, XM430_W350, XM540_W270};
 
 /// A servo drops a half-received packet when the line stays idle this long (the firmware's
@@ -49,8 +49,6 @@ pub struct Bus {
 
 /// One status packet to send: servo index, error number, parameters.
 type Answer = (usize, u8, Data);
-/// An answer's parameters: inline up to 24 bytes (a sync read of the 20-byte state).
-type Data = SmallVec<[u8; 24]>;
 /// The answers to one instruction (a `Vec`, not inline: they are moved from the servos to
 /// the framing, and an inline block would be copied at each move).
 type Answers = Vec<Answer>;
@@ -372,6 +370,19 @@ impl Bus {
             .position(|s| s.id() == sid && s.speaks_protocol_2())
     }
 
+    /// `by_id` of every ID at once, in one pass over the servos (for an instruction that
+    /// names many servos).
+    fn ids(&self) -> ById {
+        let mut index = ById([u16::MAX; p::MAX_ID as usize + 1]);
+        // backwards, so that the first of two servos with one ID is the one kept
+        for (i, s) in self.servos.iter().enumerate().rev() {
+            if s.id() <= p::MAX_ID && s.speaks_protocol_2() {
+                index.0[usize::from(s.id())] = i as u16;
+            }
+        }
+        index
+    }
+
     /// Execute one instruction packet; the status packets it calls for.
     #[link_section = ".text.eica_servo"]
     fn execute(&mut self, pkt: &PacketView<'_>, t: f64, out: &mut Answers) {
@@ -588,10 +599,11 @@ impl Bus {
         let Some((a, n)) = params.get(..4).and_then(addr_len) else {
             return;
         };
+        let ids = self.ids();
         out.extend(
             params[4..]
                 .iter()
-                .filter_map(|&sid| self.by_id(sid))
+                .filter_map(|&sid| ids.get(sid))
                 .filter(|&i| self.returns(i, inst::SYNC_READ))
                 .map(|i| self.read_answer(i, a, n)),
         );
@@ -606,8 +618,9 @@ impl Bus {
         if n == 0 || (params.len() - 4) % size != 0 {
             return; // malformed: no status for a broadcast to report it in
         }
+        let ids = self.ids();
         for rec in params[4..].chunks_exact(size) {
-            if let Some(i) = self.by_id(rec[0]) {
+            if let Some(i) = ids.get(rec[0]) {
                 self.servos[i].write(a, &rec[1..]);
             }
         }
@@ -690,6 +703,18 @@ impl Bus {
     }
 }
 
+/// Servo index by ID (`u16::MAX`: none).
+struct ById([u16; p::MAX_ID as usize + 1]);
+
+impl ById {
+    fn get(&self, sid: u8) -> Option<usize> {
+        match *self.0.get(usize::from(sid))? {
+            u16::MAX => None,
+            i => Some(usize::from(i)),
+        }
+    }
+}
+
 fn addr_len(params: &[u8]) -> Option<(u16, u16)> {
     if params.len() != 4 {
         return None;
@@ -736,6 +761,30 @@ mod tests {
         let sr = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &[132, 0, 4, 0, 1, 2, 3]).unwrap();
         let r = b.receive(&sr, 0.0, None, true);
         assert_eq!((r.len(), r[0].packets), (1, 3));
+    }
+
+    #[test]
+    fn a_sync_write_reaches_each_servo_by_the_id_it_had_when_the_packet_came() {
+        // every servo takes its own record of the broadcast as it arrives: servo 1 becoming
+        // 2 does not take servo 2's record too
+        let mut b = bus();
+        let sw = p::encode(p::BROADCAST_ID, inst::SYNC_WRITE, &[7, 0, 1, 0, 1, 2, 2, 3]).unwrap();
+        assert!(b.receive(&sw, 0.0, None, true).is_empty());
+        let ids: Vec<u8> = b.servos.iter().map(|s| s.id()).collect();
+        assert_eq!(ids, [2, 3, 3]);
+    }
+
+    #[test]
+    fn a_sync_read_answers_for_the_first_servo_of_a_shared_id() {
+        let mut b = bus();
+        b.servos[2].table[usize::from(addr::ID)] = 1;
+        b.servos[2].table[usize::from(addr::LED)] = 1;
+        let sr = p::encode(p::BROADCAST_ID, inst::SYNC_READ, &[65, 0, 1, 0, 1, 3]).unwrap();
+        let r = b.receive(&sr, 0.0, None, true);
+        assert_eq!(
+            (r.len(), status(&r[0]).servo_id, status(&r[0]).params[0]),
+            (1, 1, 0)
+        );
     }
 
     #[test]

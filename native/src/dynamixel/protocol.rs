@@ -115,10 +115,18 @@ impl PacketError {
 /// Occurrences of FF FF FD cannot overlap (FD != FF), so a left-to-right scan is exactly
 /// the byte-by-byte rule of the e-Manual.
 pub fn find3(hay: &[u8], from: usize) -> Option<usize> {
-    hay.get(from..)?
-        .windows(3)
-        .position(|w| w == STUFF_FROM)
-        .map(|i| i + from)
+    let h = hay.get(from..)?;
+    // `j`: where an occurrence would end. A byte that is neither FF nor FD can be none of
+    // an occurrence's three, so none ends within two bytes after it (Horspool's skip).
+    let mut j = 2;
+    while j < h.len() {
+        match h[j] {
+            0xFD if h[j - 2..j] == STUFF_FROM[..2] => return Some(from + j - 2),
+            0xFD | 0xFF => j += 1,
+            _ => j += 3,
+        }
+    }
+    None
 }
 
 /// `region` with every FF FF FD followed by an extra FD.
@@ -531,6 +539,12 @@ mod tests {
             let crc = crc16::checksum(&want);
             want.extend_from_slice(&crc.to_le_bytes());
             prop_assert_eq!(encode(id, ins, &params).unwrap(), want);
+        }
+
+        #[test]
+        fn find3_finds_the_first_occurrence_a_window_scan_finds(hay in proptest::collection::vec(prop_oneof![Just(0xFFu8), Just(0xFD), any::<u8>()], 0..80), from in 0usize..90) {
+            let want = hay.get(from..).and_then(|h| h.windows(3).position(|w| w == STUFF_FROM)).map(|i| i + from);
+            prop_assert_eq!(find3(&hay, from), want);
         }
 
         #[test]

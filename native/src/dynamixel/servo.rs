@@ -15,7 +15,7 @@
 
 use std::sync::Arc;
 
-use smallvec::SmallVec;
+use smallvec::{smallvec, SmallVec};
 
 use super::protocol::status_error as se;
 use super::table::{self, addr, get, put, Access, Layout, Range, EEPROM_END, TABLE_SIZE};
@@ -45,6 +45,10 @@ const IN_POSITION_COUNTS: f64 = 1.0;
 /// A write's bytes as they land in the table: (table address, value), in the order written
 /// (a goal write's 4 bytes, or any write of up to 8, without a heap allocation).
 pub type Writes = SmallVec<[(u16, u8); 8]>;
+/// Bytes read: inline up to 24 (a sync read of the 20-byte state).
+pub type Data = SmallVec<[u8; 24]>;
+/// The registers a write lands in: indices into the layout's `regs`.
+type Touched = SmallVec<[u16; 8]>;
 
 /// What a servo is built with: its EEPROM as configured for the robot, and its motor.
 #[derive(Clone, Debug)]
@@ -231,19 +235,14 @@ impl Servo {
     /// Read: Access error for a range that leaves the table. Reserved bytes inside a range
     /// read 0 (as the e-Manual's tools read whole blocks).
     pub fn read(&self, address: u16, length: u16) -> Result<Vec<u8>, u8> {
-        let mut out = Vec::with_capacity(usize::from(length));
+        let mut out = Data::new();
         self.read_into(address, length, &mut out)?;
-        Ok(out)
+        Ok(out.into_vec())
     }
 
     /// `read`, appended to `out` (left as it was on an error).
     #[link_section = ".text.eica_servo"]
-    pub fn read_into(
-        &self,
-        address: u16,
-        length: u16,
-        out: &mut impl Extend<u8>,
-    ) -> Result<(), u8> {
+    pub fn read_into(&self, address: u16, length: u16, out: &mut Data) -> Result<(), u8> {
         let (from, to) = (
             usize::from(address),
             usize::from(address) + usize::from(length),
@@ -251,14 +250,24 @@ impl Servo {
         if to > TABLE_SIZE {
             return Err(se::ACCESS);
         }
-        // Indirect Data bytes read their targets as they are resolved
-        out.extend((from..to).map(|b| match Layout::indirect_data(b as u16) {
-            Some(k) => {
-                let at = get(&self.table, table::indirect_address_at(k), 2, false);
-                self.table.get(at as usize).copied().unwrap_or(0)
+        out.reserve(usize::from(length));
+        let mut b = from;
+        while b < to {
+            match Layout::indirect_data(b as u16) {
+                // Indirect Data bytes read their targets as they are resolved
+                Some(k) => {
+                    let at = get(&self.table, table::indirect_address_at(k), 2, false);
+                    out.push(self.table.get(at as usize).copied().unwrap_or(0));
+                    b += 1;
+                }
+                // a run of plain bytes, up to the next Indirect Data byte, read as it is
+                None => {
+                    let end = Layout::next_indirect_data(b).min(to);
+                    out.extend_from_slice(&self.table[b..end]);
+                    b = end;
+                }
             }
-            None => self.table[b],
-        }));
+        }
         Ok(())
     }
 
@@ -282,37 +291,10 @@ impl Servo {
     /// Every register written must be defined, written whole, writable now and in range.
     #[link_section = ".text.eica_servo"]
     fn validate(&self, writes: &[(u16, u8)]) -> Result<(), u8> {
-        // the table as it would be after the write, read register by register (no copy);
-        // a register outside the bytes written is read as it is
-        let (lo, hi) = writes
-            .iter()
-            .fold((u16::MAX, 0), |(lo, hi), w| (lo.min(w.0), hi.max(w.0)));
-        let scratch = |a: u16, size: u8, signed: bool| {
-            if a > hi || a + u16::from(size) <= lo {
-                get(&self.table, a, size, signed)
-            } else {
-                overlaid(&self.table, writes, a, size, signed)
-            }
-        };
-        let mut touched: SmallVec<[u16; 8]> = SmallVec::new();
-        for &(b, _) in writes {
-            let owner = *self.layout.owner.get(usize::from(b)).ok_or(se::ACCESS)?;
-            if owner == u16::MAX {
-                return Err(se::ACCESS); // a reserved address
-            }
-            if !touched.contains(&owner) {
-                touched.push(owner);
-            }
-        }
+        let after = After::new(&self.table, writes);
+        let scratch = |a: u16, size: u8, signed: bool| after.get(a, size, signed);
+        let touched = self.registers_written(&after)?;
         let lay = &self.layout;
-        for &i in &touched {
-            let r = &lay.regs[usize::from(i)];
-            let whole =
-                (r.addr..r.addr + u16::from(r.size)).all(|b| writes.iter().any(|w| w.0 == b));
-            if !whole {
-                return Err(se::DATA_LENGTH);
-            }
-        }
         for &i in &touched {
             let r = &lay.regs[usize::from(i)];
             if r.access == Access::R {
@@ -367,6 +349,45 @@ impl Servo {
             return Err(se::RESULT_FAIL); // no torque until a reboot clears the error
         }
         Ok(())
+    }
+
+    /// The registers that `writes` land in (indices into the layout's `regs`), each written
+    /// whole: Access for a reserved byte, then Data Length for a register written in part.
+    #[link_section = ".text.eica_servo"]
+    fn registers_written(&self, after: &After<'_>) -> Result<Touched, u8> {
+        let (lay, writes) = (&self.layout, after.writes);
+        // One whole register, its bytes in order (every goal write): the per-byte search
+        // below would find just it.
+        if after.run {
+            if let Some(&i) = lay.owner.get(usize::from(after.lo)) {
+                let whole = lay
+                    .regs
+                    .get(usize::from(i))
+                    .is_some_and(|r| r.addr == after.lo && usize::from(r.size) == writes.len());
+                if whole {
+                    return Ok(smallvec![i]);
+                }
+            }
+        }
+        let mut touched = Touched::new();
+        for &(b, _) in writes {
+            let owner = *lay.owner.get(usize::from(b)).ok_or(se::ACCESS)?;
+            if owner == u16::MAX {
+                return Err(se::ACCESS); // a reserved address
+            }
+            if !touched.contains(&owner) {
+                touched.push(owner);
+            }
+        }
+        for &i in &touched {
+            let r = &lay.regs[usize::from(i)];
+            let whole =
+                (r.addr..r.addr + u16::from(r.size)).all(|b| writes.iter().any(|w| w.0 == b));
+            if !whole {
+                return Err(se::DATA_LENGTH);
+            }
+        }
+        Ok(touched)
     }
 
     /// Apply resolved bytes (checked by `check_write`).
@@ -640,23 +661,64 @@ impl Servo {
     }
 }
 
-/// `get` of the table `t` with `writes` (byte address, value; the last write of a byte wins)
-/// applied: what `t` would read after the write, without copying it.
-fn overlaid(t: &[u8], writes: &[(u16, u8)], addr: u16, size: u8, signed: bool) -> i64 {
-    let n = usize::from(size.min(8));
-    if usize::from(addr) + n > t.len() {
-        return 0;
-    }
-    let mut buf = [0u8; 8];
-    for (k, slot) in buf.iter_mut().enumerate().take(n) {
-        let b = addr + k as u16;
-        *slot = writes
+/// The table `table` as it would read after `writes` (byte address, value; the last write
+/// of a byte wins), register by register, without copying it.
+struct After<'a> {
+    table: &'a [u8],
+    writes: &'a [(u16, u8)],
+    /// The lowest and highest bytes written.
+    lo: u16,
+    hi: u16,
+    /// The writes are the bytes `lo..=hi` in order, each once (a write that reaches no
+    /// Indirect Data): byte `b`'s value is at `b - lo`.
+    run: bool,
+}
+
+impl<'a> After<'a> {
+    /// `writes` not empty.
+    fn new(table: &'a [u8], writes: &'a [(u16, u8)]) -> Self {
+        let (lo, hi) = writes
             .iter()
-            .rev()
-            .find(|w| w.0 == b)
-            .map_or(t[usize::from(b)], |w| w.1);
+            .fold((u16::MAX, 0), |(lo, hi), w| (lo.min(w.0), hi.max(w.0)));
+        let run = writes.iter().zip(lo..).all(|(w, b)| w.0 == b);
+        After {
+            table,
+            writes,
+            lo,
+            hi,
+            run,
+        }
     }
-    get(&buf, 0, n as u8, signed)
+
+    fn byte(&self, b: u16) -> u8 {
+        if b < self.lo || b > self.hi {
+            self.table[usize::from(b)]
+        } else if self.run {
+            self.writes[usize::from(b - self.lo)].1
+        } else {
+            self.writes
+                .iter()
+                .rev()
+                .find(|w| w.0 == b)
+                .map_or(self.table[usize::from(b)], |w| w.1)
+        }
+    }
+
+    /// `get` of the table after the writes.
+    fn get(&self, addr: u16, size: u8, signed: bool) -> i64 {
+        if addr > self.hi || addr + u16::from(size) <= self.lo {
+            return get(self.table, addr, size, signed); // a register outside the bytes written
+        }
+        let n = usize::from(size.min(8));
+        if usize::from(addr) + n > self.table.len() {
+            return 0;
+        }
+        let mut buf = [0u8; 8];
+        for (k, slot) in buf.iter_mut().enumerate().take(n) {
+            *slot = self.byte(addr + k as u16);
+        }
+        get(&buf, 0, n as u8, signed)
+    }
 }
 
 #[cfg(test)]
@@ -767,6 +829,92 @@ mod tests {
         );
         assert_eq!(s.write(addr::BUS_WATCHDOG, &[0]), 0);
         assert_eq!(s.write(addr::GOAL_POSITION, &2100i32.to_le_bytes()), 0);
+    }
+
+    /// `read` byte by byte: an Indirect Data byte is the byte at its Indirect Address.
+    fn read_oracle(s: &Servo, address: u16, length: u16) -> Result<Vec<u8>, u8> {
+        let to = usize::from(address) + usize::from(length);
+        if to > TABLE_SIZE {
+            return Err(se::ACCESS);
+        }
+        Ok((usize::from(address)..to)
+            .map(|b| match Layout::indirect_data(b as u16) {
+                Some(k) => {
+                    let at = get(&s.table, table::indirect_address_at(k), 2, false) as usize;
+                    s.table.get(at).copied().unwrap_or(0)
+                }
+                None => s.table[b],
+            })
+            .collect())
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn a_read_is_its_bytes_read_one_by_one(address in 0u16..700, length in 0u16..700, targets in proptest::collection::vec((1u16..=56, 64u16..662), 0..8)) {
+            let mut s = servo();
+            s.write(addr::LED, &[1]);
+            for (k, at) in targets {
+                proptest::prop_assert_eq!(s.write(table::indirect_address_at(k), &at.to_le_bytes()), 0);
+            }
+            proptest::prop_assert_eq!(s.read(address, length), read_oracle(&s, address, length));
+        }
+
+        #[test]
+        fn a_register_is_checked_the_same_in_either_byte_order(
+            reg in 0usize..1000,
+            value in proptest::prelude::any::<i64>(),
+            mode in proptest::sample::select(table::MODES),
+            torque in proptest::prelude::any::<bool>(),
+        ) {
+            // in address order a write of one whole register takes the short path; reversed,
+            // the general one
+            let mut s = servo();
+            proptest::prop_assert_eq!(s.write(addr::OPERATING_MODE, &[mode as u8]), 0);
+            if torque {
+                proptest::prop_assert_eq!(s.write(addr::TORQUE_ENABLE, &[1]), 0);
+            }
+            let r = s.layout.regs[reg % s.layout.regs.len()];
+            let data = &value.to_le_bytes()[..usize::from(r.size)];
+            let forward: Writes = (r.addr..).zip(data).map(|(b, &x)| (b, x)).collect();
+            let mut back = forward.clone();
+            back.reverse();
+            proptest::prop_assert_eq!(s.validate(&forward), s.validate(&back), "{}", r.name);
+        }
+    }
+
+    #[test]
+    fn every_register_written_whole_is_checked_as_the_general_path_checks_it() {
+        for model in [table::XM430_W350, table::XM540_W270] {
+            let layout = Arc::new(Layout::new(model));
+            for torque in [false, true] {
+                let mut s = Servo::new(&ServoSpec::test(1, 1024, 3072), layout.clone());
+                if torque {
+                    s.write(addr::TORQUE_ENABLE, &[1]);
+                }
+                for r in &layout.regs {
+                    for v in [
+                        0i64,
+                        1,
+                        2,
+                        7,
+                        100,
+                        1023,
+                        2000,
+                        4000,
+                        5000,
+                        -1,
+                        -300,
+                        1 << 20,
+                    ] {
+                        let data = &v.to_le_bytes()[..usize::from(r.size)];
+                        let forward: Writes = (r.addr..).zip(data).map(|(b, &x)| (b, x)).collect();
+                        let mut back = forward.clone();
+                        back.reverse();
+                        assert_eq!(s.validate(&forward), s.validate(&back), "{} = {v}", r.name);
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -305,6 +305,17 @@ impl Layout {
         }
     }
 
+    /// The first Indirect Data byte at or after byte `b` (`TABLE_SIZE` if none).
+    pub fn next_indirect_data(b: usize) -> usize {
+        match b {
+            0..=224 => 224,
+            225..=251 => b,
+            252..=634 => 634,
+            635..=661 => b,
+            _ => TABLE_SIZE,
+        }
+    }
+
     /// The factory table.
     pub fn factory(&self) -> Vec<u8> {
         let mut t = vec![0u8; TABLE_SIZE];
@@ -321,10 +332,15 @@ pub fn get(t: &[u8], addr: u16, size: u8, signed: bool) -> i64 {
     let Some(bytes) = t.get(a..a + usize::from(size)) else {
         return 0;
     };
-    let mut v: u64 = 0;
-    for (i, b) in bytes.iter().enumerate() {
-        v |= u64::from(*b) << (8 * i);
-    }
+    let v = match *bytes {
+        [b0] => u64::from(b0),
+        [b0, b1] => u64::from(u16::from_le_bytes([b0, b1])),
+        [b0, b1, b2, b3] => u64::from(u32::from_le_bytes([b0, b1, b2, b3])),
+        _ => bytes
+            .iter()
+            .enumerate()
+            .fold(0, |v, (i, &b)| v | u64::from(b) << (8 * i)),
+    };
     let bits = 8 * u32::from(size);
     if signed && bits < 64 && v & (1 << (bits - 1)) != 0 {
         (v as i64) - (1i64 << bits)
@@ -375,5 +391,49 @@ mod tests {
         let l540 = Layout::new(XM540_W270);
         assert_eq!(get(&l540.factory(), addr::CURRENT_LIMIT, 2, false), 2047);
         assert_eq!(get(&[0xFF, 0xFF, 0xFF, 0xFF], 0, 4, true), -1);
+    }
+
+    #[test]
+    fn next_indirect_data_is_the_first_at_or_after() {
+        for b in 0..TABLE_SIZE + 5 {
+            let want = (b..TABLE_SIZE)
+                .find(|&x| Layout::indirect_data(x as u16).is_some())
+                .unwrap_or(TABLE_SIZE);
+            assert_eq!(Layout::next_indirect_data(b), want, "{b}");
+        }
+    }
+
+    #[test]
+    fn get_reads_what_put_stored() {
+        let mut t = vec![0u8; 16];
+        for size in [1u8, 2, 3, 4, 8] {
+            let bits = 8 * u32::from(size);
+            for v in [
+                0i64,
+                1,
+                -1,
+                127,
+                -128,
+                0x1234_5678,
+                -0x1234_5678,
+                i64::MAX,
+                i64::MIN,
+            ] {
+                put(&mut t, 3, size, v);
+                let unsigned = if bits == 64 {
+                    v
+                } else {
+                    v & ((1i64 << bits) - 1)
+                };
+                assert_eq!(get(&t, 3, size, false), unsigned, "{size} {v}");
+                let signed = if bits == 64 {
+                    v
+                } else {
+                    (v << (64 - bits)) >> (64 - bits)
+                };
+                assert_eq!(get(&t, 3, size, true), signed, "{size} {v}");
+            }
+        }
+        assert_eq!(get(&t, 15, 4, false), 0); // past the end
     }
 }
