@@ -5,6 +5,8 @@
 
 /// Size of the simulated table: the last register is Indirect Data 56 at 661.
 pub const TABLE_SIZE: usize = 662;
+/// Indirect Data bytes in each of the two banks (Indirect Data 1-28 and 29-56).
+const INDIRECT_BANK: u16 = 28;
 pub const EEPROM_END: u16 = 64;
 
 pub const XM430_W350: u16 = 1020;
@@ -298,22 +300,25 @@ impl Layout {
 
     /// Whether byte `b` is an Indirect Data byte, and if so its number k.
     pub fn indirect_data(b: u16) -> Option<u16> {
-        match b {
-            224..=251 => Some(b - 224 + 1),
-            634..=661 => Some(b - 634 + 29),
-            _ => None,
+        let (first, second) = (addr::INDIRECT_DATA_1, addr::INDIRECT_DATA_29);
+        if (first..first + INDIRECT_BANK).contains(&b) {
+            Some(b - first + 1)
+        } else if (second..second + INDIRECT_BANK).contains(&b) {
+            Some(b - second + 29)
+        } else {
+            None
         }
     }
 
     /// The first Indirect Data byte at or after byte `b` (`TABLE_SIZE` if none).
     pub fn next_indirect_data(b: usize) -> usize {
-        match b {
-            0..=224 => 224,
-            225..=251 => b,
-            252..=634 => 634,
-            635..=661 => b,
-            _ => TABLE_SIZE,
+        let bank = usize::from(INDIRECT_BANK);
+        for first in [addr::INDIRECT_DATA_1, addr::INDIRECT_DATA_29].map(usize::from) {
+            if b < first + bank {
+                return b.max(first);
+            }
         }
+        TABLE_SIZE
     }
 
     /// The factory table.
@@ -391,6 +396,24 @@ mod tests {
         let l540 = Layout::new(XM540_W270);
         assert_eq!(get(&l540.factory(), addr::CURRENT_LIMIT, 2, false), 2047);
         assert_eq!(get(&[0xFF, 0xFF, 0xFF, 0xFF], 0, 4, true), -1);
+    }
+
+    #[test]
+    fn indirect_data_numbers_the_two_banks() {
+        let got: Vec<_> = [223, 224, 251, 252, 633, 634, 661, 662]
+            .map(Layout::indirect_data)
+            .to_vec();
+        let want = [
+            None,
+            Some(1),
+            Some(28),
+            None,
+            None,
+            Some(29),
+            Some(56),
+            None,
+        ];
+        assert_eq!(got, want);
     }
 
     #[test]
