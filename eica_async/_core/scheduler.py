@@ -13,8 +13,8 @@ waking stream), so an actor blocked in I/O holds up no one else. Under a timer
 slack (``[scheduling] timer_slack_s``, decision 0217) the timed wake-ups are
 rounded up onto a grid of slots, and one timer per slot wakes every actor due in
 it, in deadline order: one loop wake-up for many actors' ticks. Wakes stay
-immediate. An actor marked ``one_step_per_slot`` is stepped once a slot, at the slot's
-last tick of its, and serves the earlier ones in that step (``ctx.due_ticks``).
+immediate. An actor marked ``one_step_per_slot`` is stepped once a slot, at its last
+tick in the slot, and serves the earlier ones in that step (``ctx.due_ticks``).
 """
 
 from __future__ import annotations
