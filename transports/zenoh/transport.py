@@ -633,11 +633,22 @@ async def in_daemon_thread(fn: Callable[[], Any],
     and its threads are joined at the interpreter's exit: a node whose ``zenoh.open``
     waited for a router that never came could then stop neither on SIGTERM nor when its
     parent died. A result that arrives after the caller left goes to ``abandoned``
-    (a session opened too late is closed)."""
+    (a session opened too late is closed).
+
+    The thread lets go of ``fn`` and of its result before it hands the result over, so the
+    last reference to a session dies on the caller's thread: dropping one releases the GIL
+    (zenoh-python's close), and a daemon thread that takes it back while the interpreter
+    finalizes aborts the process (decision 0226)."""
     loop = asyncio.get_running_loop()
     fut: asyncio.Future[Any] = loop.create_future()
+    # In lists the thread empties (job) or the loop does (waiting, outcome): the thread's
+    # frames and closures keep nothing that leads to fn, the future or the result.
+    job, waiting = [fn], [fut]
 
-    def settle(ok: bool, value: Any) -> None:  # on the loop thread
+    def settle(outcome: list[Any]) -> None:  # on the loop thread
+        ok, value = outcome
+        outcome.clear()
+        fut = waiting.pop()
         if fut.done():  # the caller left
             if ok and abandoned is not None:
                 threading.Thread(target=abandoned, args=(value,), daemon=True).start()
@@ -647,15 +658,17 @@ async def in_daemon_thread(fn: Callable[[], Any],
             fut.set_exception(value)
 
     def work() -> None:
+        call = job.pop()
+        outcome: list[Any]
         try:
-            out = fn()
+            outcome = [True, call()]
         except BaseException as exc:  # a Rust panic too: the caller must not wait for ever
-            ok, value = False, exc
-        else:
-            ok, value = True, out
+            outcome = [False, exc]
+        del call
         try:
-            loop.call_soon_threadsafe(settle, ok, value)
+            loop.call_soon_threadsafe(settle, outcome)
         except RuntimeError:  # the loop has closed: nobody will take the result
+            ok, value = outcome
             if ok and abandoned is not None:
                 abandoned(value)
 
