@@ -1,5 +1,6 @@
 """A node's zenoh runtime has four receiving workers unless the user says otherwise
-(``ZENOH_RUNTIME``; decision 0145), so that links dying with a host do not stall the others."""
+(``ZENOH_RUNTIME``; decision 0145), so that links dying with a host do not stall the others,
+and no ``net`` thread of its own: that pool runs on the receiving workers (decision 0225)."""
 
 from __future__ import annotations
 
@@ -24,8 +25,8 @@ from zenoh_helpers import (
 
 pytestmark = pytest.mark.zenoh
 
-# Two transports on loopback, one message across; then zenoh's rx workers are counted by
-# thread name (tokio starts a pool's workers when the pool is built).
+# Two transports on loopback, one message across; then zenoh's rx and net workers are counted
+# by thread name (tokio starts a pool's workers when the pool is built).
 _SCRIPT = textwrap.dedent("""
     import os, sys, anyio
     from eica_async import Codec, Sample
@@ -47,7 +48,8 @@ _SCRIPT = textwrap.dedent("""
                     await got.wait()
         names = [open(f"/proc/self/task/{t}/comm").read().strip()
                  for t in os.listdir("/proc/self/task")]
-        print(sum(n.startswith("rx-") for n in names), os.environ["ZENOH_RUNTIME"])
+        print(sum(n.startswith("rx-") for n in names), sum(n.startswith("net-") for n in names),
+              os.environ["ZENOH_RUNTIME"])
         await b.aclose()
         await a.aclose()
 
@@ -55,21 +57,27 @@ _SCRIPT = textwrap.dedent("""
 """)
 
 
-def _rx_workers(env: dict[str, str]) -> tuple[int, str]:
+def _workers(env: dict[str, str]) -> tuple[int, int, str]:
+    """zenoh's rx and net threads in a process with two sessions, and its ``ZENOH_RUNTIME``."""
     done = subprocess.run([sys.executable, "-c", _SCRIPT, str(free_port())], env=env,
                           capture_output=True, text=True, timeout=PATIENCE_S)
     assert done.returncode == 0, done.stderr[-2000:]
-    count, runtime = done.stdout.strip().splitlines()[-1].split(maxsplit=1)  # after log lines
-    return int(count), runtime.strip()
+    rx, net, runtime = done.stdout.strip().splitlines()[-1].split(maxsplit=2)  # after logs
+    return int(rx), int(net), runtime.strip()
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="counts threads in /proc")
 def test_a_node_receives_on_four_zenoh_workers_unless_told_otherwise() -> None:
     env = child_env()
     env.pop("ZENOH_RUNTIME", None)
-    assert _rx_workers(env) == (4, "(rx: (worker_threads: 4))")
+    default = "(rx: (worker_threads: 4), net: (handover: rx))"
+    # Beside its workers a pool may have started blocking threads (net-1 here; rx-4 once
+    # net's work runs on rx), so the counts are bounds.
+    rx, net, runtime = _workers(env)
+    assert (rx >= 4, net, runtime) == (True, 0, default)
     env["ZENOH_RUNTIME"] = "(rx: (worker_threads: 3))"
-    assert _rx_workers(env) == (3, "(rx: (worker_threads: 3))")
+    rx, net, runtime = _workers(env)
+    assert (rx, net >= 1, runtime) == (3, True, "(rx: (worker_threads: 3))")
 
 
 def test_a_malformed_zenoh_runtime_is_one_transport_error_not_a_hang() -> None:

@@ -19,8 +19,9 @@ moment it spawned the command.
 
 Two floors run alongside: the same pipeline in plain zenoh-python, no eica (a router and
 two peer processes, as ``eica launch --router`` starts them, with eica's default-QoS put
-settings and receive workers). ``zraw``: a sender thread, and the receiver's work done in
-zenoh-python's subscriber callback (what zenoh-python itself gives). ``zloop``: an asyncio
+settings and zenoh thread pools, ``ZENOH_RUNTIME``). ``zraw``: a sender thread, and the
+receiver's work done in zenoh-python's subscriber callback (what zenoh-python itself
+gives). ``zloop``: an asyncio
 loop at each end (the sender on a loop timer; the callback hands each sample to the loop
 through an eventfd and a task wakes for it): what an asyncio runtime on zenoh-python
 starts from.
@@ -608,7 +609,7 @@ def run_floor(workdir: Path, messages: int, warmup: int, *, loop: bool,
                                      autoconnect=LOWLATENCY_AUTOCONNECT), encoding="utf-8")
     (flow / "launch.py").write_text(_RAW_LAUNCH, encoding="utf-8")
     env = dict(os.environ if env is None else env)
-    env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)  # eica's receive workers
+    env.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME_DEFAULT)  # eica's zenoh thread pools
     limit = messages / RATE_HZ + 60.0
     argv = [sys.executable, str(flow / "launch.py"), str(node), str(_free_port()),
             "loop" if loop else "thread", "ll" if lowlatency else "universal", f"{limit:.0f}"]

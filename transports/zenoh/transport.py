@@ -607,9 +607,12 @@ CLOSE_S = 5.0
 #: its first session opens): four receiving workers instead of zenoh's two. Closing a TCP
 #: link that still holds unsent data blocks its worker for up to 10 s (zenoh sets SO_LINGER
 #: to 10 s), so each peer lost with a host holds one worker; with four, a node goes on
-#: receiving from the others while up to three links die at once (decision 0145). A
-#: ``ZENOH_RUNTIME`` in the environment is kept as it is.
-ZENOH_RUNTIME_DEFAULT = "(rx: (worker_threads: 4))"
+#: receiving from the others while up to three links die at once (decision 0145). The
+#: ``net`` pool, whose reactor watches the links' sockets, is handed over to those workers:
+#: a sample is then read by the worker the socket woke, not passed from ``net-0`` to an rx
+#: worker, one thread wake-up fewer per arrival (decision 0225). A ``ZENOH_RUNTIME`` in the
+#: environment is kept as it is.
+ZENOH_RUNTIME_DEFAULT = "(rx: (worker_threads: 4), net: (handover: rx))"
 
 
 def runtime_defaults() -> None:
