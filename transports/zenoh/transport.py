@@ -201,6 +201,10 @@ class _Token:
         if token is not None:
             _undeclare(token)
 
+    def forget(self) -> None:
+        """Let go of the token, its session closed (nothing to undeclare)."""
+        self._token = None
+
 
 class _Watch:
     """A liveliness subscriber; reports each appearance and disappearance once."""
@@ -343,6 +347,14 @@ class ZenohTransport(ZenohKind):
         if isinstance(self._gate, LoopGate):
             self._gate.release()
         self._gate = None
+        # zenoh's objects die here, on the loop's thread, rather than in a garbage
+        # collection on any thread (callers and the tracker refer back to the transport)
+        for sub in self._subs:
+            sub.zsub = None
+        for watch in self._watches:
+            watch.zsub = None
+        for token in self._tokens:
+            token.forget()
         self._publishers.clear()
         self._subs.clear()
         self._watches.clear()
