@@ -21,10 +21,9 @@ Two floors run alongside: the same pipeline in plain zenoh-python, no eica (a ro
 two peer processes, as ``eica launch --router`` starts them, with eica's default-QoS put
 settings and zenoh thread pools, ``ZENOH_RUNTIME``). ``zraw``: a sender thread, and the
 receiver's work done in zenoh-python's subscriber callback (what zenoh-python itself
-gives). ``zloop``: an asyncio
-loop at each end (the sender on a loop timer; the callback hands each sample to the loop
-through an eventfd and a task wakes for it): what an asyncio runtime on zenoh-python
-starts from.
+gives). ``zloop``: an asyncio loop at each end (the sender on a loop timer; the callback
+hands each sample to the loop through an eventfd and a task wakes for it): what an asyncio
+runtime on zenoh-python starts from.
 
 Pacing: eica's configs set ``timer_slack_s = 0``, so the sender publishes one ping every
 2 ms as dora's timer and zraw's thread do. Under the runtime's default slack (decision
